@@ -1,0 +1,5 @@
+//! Route-preference learning, as a library that knows nothing of robots or ports.
+//!
+//! A grid over the arena, a demonstration cleaned into a cell path, a reward surface in a
+//! Legendre (or indicator) basis learned by inverse reinforcement learning, and a planner
+//! that follows the learned reward — also around newly blocked cells.

@@ -1,0 +1,1 @@
+//! Simulated robot hardware for running and testing apprentice without a robot.

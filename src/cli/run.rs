@@ -1,0 +1,10 @@
+//! `apprentice run`.
+
+use std::process::ExitCode;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> ExitCode {
+    super::unavailable("run")
+}

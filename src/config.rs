@@ -1,0 +1,1 @@
+//! Configuration: one TOML file, validated at start.

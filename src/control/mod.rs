@@ -1,0 +1,1 @@
+//! The pure control cores: the mode machine and the motion executor (time is an input).

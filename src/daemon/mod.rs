@@ -1,0 +1,1 @@
+//! The daemon shell: serial ports, threads, clock, persistence, systemd and iceoryx2.

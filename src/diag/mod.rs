@@ -1,0 +1,1 @@
+//! Diagnostics and control over iceoryx2 shared memory: payload types and services.

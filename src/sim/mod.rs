@@ -1,0 +1,1 @@
+//! `apprentice sim`: the real daemon against simulated hardware, with a scripted operator.
