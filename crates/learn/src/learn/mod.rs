@@ -1,0 +1,453 @@
+//! Learning a reward from one demonstrated route: one call, [`learn`].
+//!
+//! Two methods:
+//! * [`Method::Exact`] (default): reproduces every route that some reward in the basis can make
+//!   the unique optimum, at the lowest order that can ([`exact`]); then shapes the reward so
+//!   the robot also joins the route quickly from anywhere and detours close to it.
+//! * [`Method::Paper`]: the paper's iterative algorithm, steps 1–8 ([`paper`]), kept as the
+//!   baseline of its timing figure, weaknesses included.
+//!
+//! [`learn`] takes its clock as an input (for the timings it reports only), never panics,
+//! is `Send`-friendly (no shared state; run it on a worker thread) and reports progress through
+//! a callback that may cancel.
+
+pub mod exact;
+pub mod features;
+pub mod paper;
+pub mod quality;
+pub mod shortcut;
+pub mod target;
+pub mod value_lp;
+
+use crate::basis::{Basis, BasisKind};
+use crate::grid::{Cell, Grid};
+use crate::lp::LpError;
+use crate::model::{LearnInfo, Model};
+use crate::reward::{RewardKind, RewardSpace};
+use crate::route::Route;
+use quality::Quality;
+use serde::Serialize;
+use std::fmt;
+use std::ops::ControlFlow;
+use std::time::Duration;
+
+/// A monotonic clock: time since an arbitrary origin.
+pub type Clock = fn() -> Duration;
+
+/// The process's monotonic clock (the default [`Clock`]).
+pub fn monotonic() -> Duration {
+    static ORIGIN: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    ORIGIN.get_or_init(std::time::Instant::now).elapsed()
+}
+
+#[derive(Clone, Copy)]
+pub(crate) struct Timer {
+    clock: Clock,
+}
+
+impl Timer {
+    pub(crate) fn now(&self) -> Duration {
+        (self.clock)()
+    }
+}
+
+/// Which algorithm learns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    Exact,
+    Paper,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Exact => "exact",
+            Method::Paper => "paper",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Method> {
+        match s {
+            "exact" => Some(Method::Exact),
+            "paper" => Some(Method::Paper),
+            _ => None,
+        }
+    }
+}
+
+/// The Legendre order: fixed, or the lowest that reproduces, from 2 up to a maximum.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OrderChoice {
+    /// `max: None` means up to `max(nx, ny)`, where the basis spans every grid function.
+    Auto { max: Option<u32> },
+    Fixed(u32),
+}
+
+/// What the reward may depend on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RewardChoice {
+    /// Position only, unless the route passes right beside itself — then also the direction
+    /// of travel (no position-only reward can reproduce such a route).
+    Auto,
+    Position,
+    Directional,
+}
+
+/// Options of [`learn`].
+#[derive(Clone, Copy, Debug)]
+pub struct LearnOptions {
+    pub basis: BasisKind,
+    pub order: OrderChoice,
+    pub method: Method,
+    pub reward: RewardChoice,
+    /// Discount, in `[0, 1)`.
+    pub gamma: f64,
+    /// The paper's method: iterations per order before giving up.
+    pub max_iterations: u32,
+    /// The paper's method: seed of the random first policy.
+    pub seed: u64,
+    /// Exact method, order `auto`: how many orders above the lowest that reproduces the route
+    /// may be tried when its reward leaves cells that never reach the destination or join the
+    /// route slowly (0: always the lowest).
+    pub extra_orders: u32,
+    /// Used only to report how long learning took.
+    pub clock: Clock,
+}
+
+impl Default for LearnOptions {
+    fn default() -> LearnOptions {
+        LearnOptions {
+            basis: BasisKind::Legendre,
+            order: OrderChoice::Auto { max: None },
+            method: Method::Exact,
+            reward: RewardChoice::Auto,
+            gamma: 0.9,
+            max_iterations: 200,
+            seed: 1,
+            extra_orders: 3,
+            clock: monotonic,
+        }
+    }
+}
+
+/// Where learning is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stage {
+    /// Exact method: the margin LP (iteration = cutting-plane round).
+    Margin,
+    /// Exact method: the shaping LP.
+    Shaping,
+    /// Checking the learned reward by planning.
+    Verifying,
+    /// The paper's method (iteration = its step-4–7 loop).
+    Paper,
+}
+
+/// A progress report.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct Progress {
+    pub stage: Stage,
+    /// The order being tried (`None` for the indicator basis).
+    pub order: Option<u32>,
+    pub iteration: u32,
+}
+
+/// Why learning did not produce a model.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LearnError {
+    /// An option is out of range; the message names it.
+    Options(String),
+    /// The progress callback asked to stop.
+    Cancelled,
+    /// The LP solver failed.
+    Solver(LpError),
+}
+
+impl fmt::Display for LearnError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LearnError::Options(m) => write!(f, "{m}"),
+            LearnError::Cancelled => write!(f, "learning was cancelled"),
+            LearnError::Solver(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for LearnError {}
+
+/// What the `learn` command prints (and what a caller shows).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    /// The learned policy drives the demonstrated route from its start.
+    pub reproduced: bool,
+    pub method: &'static str,
+    pub basis: &'static str,
+    /// `null` for the indicator basis.
+    pub order: Option<u32>,
+    pub reward: &'static str,
+    pub gamma: f64,
+    pub coefficients: Vec<f64>,
+    /// Exact: LP rounds over all orders tried. Paper: iterations of its loop over all orders.
+    pub iterations: u32,
+    pub total_ms: f64,
+    /// Time in the LP solver.
+    pub lp_ms: f64,
+    pub lp_solves: u32,
+    /// Orders tried, in order.
+    pub orders_tried: Vec<u32>,
+    /// The lowest order that reproduces the route (`order` is higher only when that one's
+    /// reward did not behave off the route; `null` if none did or for the indicator basis).
+    pub lowest_order: Option<u32>,
+    /// Smallest gap between the route's move and any other at a route cell (> 0: unique;
+    /// `null` when no route cell has another move).
+    pub margin: Option<f64>,
+    /// The reward was shaped for off-route behaviour (exact method).
+    pub shaped: bool,
+    /// Whether a position-only reward can reproduce the route at all, and if not, why.
+    pub position_only: PositionOnly,
+    /// How the reward behaves off the route.
+    pub quality: Quality,
+    /// The cleaned path, `[[col,row],…]`.
+    pub demo_cells: Vec<Cell>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PositionOnly {
+    pub possible: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+}
+
+/// The learned model and the summary.
+#[derive(Clone, Debug)]
+pub struct Learned {
+    pub model: Model,
+    pub summary: Summary,
+}
+
+/// Learns a reward for `route` on `grid`.
+pub fn learn(
+    grid: &Grid,
+    route: &Route,
+    opts: &LearnOptions,
+    progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
+) -> Result<Learned, LearnError> {
+    let timer = Timer { clock: opts.clock };
+    let t0 = timer.now();
+    validate(grid, route, opts)?;
+    let shortcut = shortcut::find_shortcut(grid, route);
+    let position_only = PositionOnly {
+        possible: shortcut.is_none(),
+        reason: shortcut.map(|s| s.explain()),
+    };
+    let kind = match (opts.reward, shortcut) {
+        (RewardChoice::Directional, _) | (RewardChoice::Auto, Some(_)) => RewardKind::Directional,
+        _ => RewardKind::Position,
+    };
+    let orders: Vec<Option<u32>> = match (opts.basis, opts.order) {
+        (BasisKind::Indicator, _) => vec![None],
+        (BasisKind::Legendre, OrderChoice::Fixed(n)) => vec![Some(n)],
+        (BasisKind::Legendre, OrderChoice::Auto { max }) => {
+            let top = max.unwrap_or(grid.nx().max(grid.ny())).clamp(2, MAX_ORDER);
+            (2..=top).map(Some).collect()
+        }
+    };
+    let space_for = |order: Option<u32>| {
+        let basis = match order {
+            Some(n) => Basis::legendre(grid, n),
+            None => Basis::indicator(grid),
+        };
+        RewardSpace::new(basis, kind)
+    };
+
+    let outcome = match opts.method {
+        Method::Exact => {
+            let problem = exact::Problem::new(grid, route, opts.gamma);
+            let mut learner = exact::Learner::new(&problem, timer);
+            let mut tried = Vec::new();
+            let mut rounds = 0;
+            let mut last: Option<(Option<u32>, RewardSpace, exact::OrderResult)> = None;
+            // A route that passes beside itself has no position-only reward (proved in
+            // `shortcut`): no LP can help, so only the cheapest order is solved, for a model.
+            let orders = if kind == RewardKind::Position && shortcut.is_some() {
+                &orders[..1]
+            } else {
+                &orders[..]
+            };
+            // The lowest order that reproduces the route is found exactly. If the reward it
+            // allows leaves cells that never reach the destination or join the route slowly,
+            // up to `extra_orders` higher orders are tried for a reward that also behaves.
+            let mut lowest: Option<(Option<u32>, RewardSpace, exact::OrderResult, Quality)> = None;
+            let mut chosen: Option<(Option<u32>, RewardSpace, exact::OrderResult, Quality)> = None;
+            let mut extra = 0;
+            for &order in orders {
+                if lowest.is_some() {
+                    if extra >= opts.extra_orders {
+                        break;
+                    }
+                    extra += 1;
+                }
+                let space = space_for(order);
+                tried.extend(order);
+                let r = learner.run(&space, order, progress)?;
+                rounds += r.rounds;
+                if !r.reproduces {
+                    if lowest.is_none() {
+                        last = Some((order, space, r));
+                    }
+                    continue;
+                }
+                let q = Quality::measure(&mut learner.planner, grid, route);
+                let behaves = q.behaves();
+                let candidate = (order, space, r, q);
+                if lowest.is_none() {
+                    lowest = Some(candidate.clone());
+                    chosen = Some(candidate);
+                } else if chosen.as_ref().is_some_and(|c| candidate.3.better_than(&c.3)) {
+                    chosen = Some(candidate);
+                }
+                if behaves {
+                    break;
+                }
+            }
+            let lowest_order = lowest.as_ref().map(|l| l.0);
+            let (order, space, r) = match chosen {
+                Some((o, sp, r, _)) => (o, sp, r),
+                // `orders` is never empty (validated), so one of the two is set.
+                None => match last {
+                    Some(l) => l,
+                    None => return Err(LearnError::Options("no order to try".into())),
+                },
+            };
+            Outcome {
+                order,
+                lowest_order: lowest_order.flatten(),
+                space,
+                coeffs: r.coeffs,
+                iterations: rounds,
+                orders_tried: tried,
+                lp: learner.work,
+                shaped: r.shaped,
+            }
+        }
+        Method::Paper => paper::learn(grid, route, opts, &orders, &space_for, timer, progress)?,
+    };
+
+    let mut planner = crate::planner::Planner::new(
+        *grid,
+        outcome.space.table(&outcome.coeffs),
+        opts.gamma,
+        route.goal(),
+    );
+    let quality = Quality::measure(&mut planner, grid, route);
+    let total_ms = ms(timer.now().saturating_sub(t0).as_nanos());
+    let lp_ms = ms(outcome.lp.nanos);
+    let summary = Summary {
+        reproduced: quality.reproduced,
+        method: opts.method.name(),
+        basis: opts.basis.name(),
+        order: outcome.order,
+        reward: kind.name(),
+        gamma: opts.gamma,
+        coefficients: outcome.coeffs.clone(),
+        iterations: outcome.iterations,
+        total_ms,
+        lp_ms,
+        lp_solves: outcome.lp.solves,
+        orders_tried: outcome.orders_tried.clone(),
+        lowest_order: outcome.lowest_order,
+        margin: Some(quality.margin).filter(|m| m.is_finite()),
+        shaped: outcome.shaped,
+        position_only: position_only.clone(),
+        quality: quality.clone(),
+        demo_cells: route.cells().to_vec(),
+    };
+    let model = Model::new(
+        grid,
+        opts.basis,
+        outcome.order,
+        kind,
+        opts.gamma,
+        outcome.coeffs,
+        route,
+        LearnInfo {
+            method: opts.method.name().to_string(),
+            reproduced: quality.reproduced,
+            margin: Some(quality.margin),
+            iterations: outcome.iterations,
+            orders_tried: outcome.orders_tried,
+            shaped: outcome.shaped,
+            position_only_reason: position_only.reason,
+            total_ms,
+            lp_ms,
+        },
+    );
+    Ok(Learned { model, summary })
+}
+
+/// What a method hands back to [`learn`].
+pub(crate) struct Outcome {
+    pub order: Option<u32>,
+    /// The lowest order that reproduced the route (Legendre), if any did.
+    pub lowest_order: Option<u32>,
+    pub space: RewardSpace,
+    pub coeffs: Vec<f64>,
+    pub iterations: u32,
+    pub orders_tried: Vec<u32>,
+    pub lp: exact::LpWork,
+    pub shaped: bool,
+}
+
+fn ms(nanos: u128) -> f64 {
+    nanos as f64 / 1e6
+}
+
+/// Largest number of indicator functions accepted (the LP has one variable each).
+pub const MAX_INDICATOR_CELLS: usize = 40_000;
+
+/// Largest Legendre order accepted.
+pub const MAX_ORDER: u32 = 64;
+
+fn validate(grid: &Grid, route: &Route, opts: &LearnOptions) -> Result<(), LearnError> {
+    if !(opts.gamma.is_finite() && (0.0..1.0).contains(&opts.gamma)) {
+        return Err(LearnError::Options(format!(
+            "gamma {} is not usable: it must be at least 0 and less than 1",
+            opts.gamma
+        )));
+    }
+    // The route must belong to this grid (its cells were validated against some grid).
+    if let Some(c) = route.cells().iter().find(|c| !grid.contains(**c)) {
+        return Err(LearnError::Options(format!(
+            "route cell {c} is outside the {}x{} grid",
+            grid.nx(),
+            grid.ny()
+        )));
+    }
+    match opts.order {
+        OrderChoice::Fixed(n) if n == 0 || n > MAX_ORDER => {
+            return Err(LearnError::Options(format!(
+                "order {n} is not usable: it must be between 1 and {MAX_ORDER}"
+            )));
+        }
+        OrderChoice::Auto { max: Some(m) } if !(2..=MAX_ORDER).contains(&m) => {
+            return Err(LearnError::Options(format!(
+                "maximum order {m} is not usable: it must be between 2 and {MAX_ORDER}"
+            )));
+        }
+        _ => {}
+    }
+    if opts.basis == BasisKind::Indicator && grid.len() > MAX_INDICATOR_CELLS {
+        return Err(LearnError::Options(format!(
+            "the indicator basis needs one coefficient per cell; {} cells is more than the {} \
+             accepted — use the Legendre basis",
+            grid.len(),
+            MAX_INDICATOR_CELLS
+        )));
+    }
+    if opts.method == Method::Paper && opts.max_iterations == 0 {
+        return Err(LearnError::Options("max iterations must be at least 1".into()));
+    }
+    Ok(())
+}

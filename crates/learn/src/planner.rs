@@ -1,0 +1,725 @@
+//! Optimal policy for a reward on the grid, and the route it drives from a start cell.
+//!
+//! The MDP: states are the cells; from a free cell the actions are the moves to the free
+//! neighbours (a move off the grid or into a blocked cell is voided); the destination is
+//! absorbing. Rewards and values follow [`crate::reward`]'s convention.
+//!
+//! **Solver.** Policy iteration with exact evaluation: a deterministic policy is a functional
+//! graph (each cell has one successor), so its values are computed exactly in O(cells) — cycle
+//! values in closed form, then back-substitution along the trees feeding them. Improvement
+//! switches a cell's action only when it gains more than the tolerance, so it terminates. The
+//! optimum of the unblocked grid is computed once; a re-plan starts from it (blocking cells
+//! only lowers values, so most cells keep their action) and typically needs a few sweeps.
+//!
+//! **Tie-break.** Among the moves whose value is within `TIE·scale` of the best (`scale` =
+//! largest |reward| / (1 − γ), `TIE` = 1e-10), the first in the order East, North, West, South.
+//!
+//! **No allocation after construction.** Every buffer is sized in [`Planner::new`]; a re-plan
+//! only writes into them, so it may run on a control thread.
+
+use crate::grid::{Cell, Grid, Move, NONE};
+use crate::reward::RewardTable;
+use std::fmt;
+
+/// Relative tolerance for ties and for "improves".
+pub const TIE: f64 = 1e-10;
+
+const STAY: u8 = 4;
+const NO_ACTION: u8 = 5;
+
+/// Why a plan was not made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlanError {
+    /// The start cell is not on the grid.
+    StartOutside(Cell),
+    /// The start cell is blocked.
+    StartBlocked(Cell),
+    /// A blocked cell is not on the grid.
+    BlockedOutside(Cell),
+}
+
+impl fmt::Display for PlanError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PlanError::StartOutside(c) => write!(f, "start cell {c} is outside the grid"),
+            PlanError::StartBlocked(c) => write!(f, "start cell {c} is blocked"),
+            PlanError::BlockedOutside(c) => write!(f, "blocked cell {c} is outside the grid"),
+        }
+    }
+}
+
+impl std::error::Error for PlanError {}
+
+/// A plan borrowed from the planner's buffers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlanRef<'a> {
+    /// Cells from the start; ends at the destination when `reached_goal`, otherwise where the
+    /// policy starts to repeat itself (or where it cannot move).
+    pub path: &'a [Cell],
+    pub reached_goal: bool,
+}
+
+/// An owned plan.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Plan {
+    pub path: Vec<Cell>,
+    pub reached_goal: bool,
+}
+
+/// Optimal-policy planner for one reward, re-usable for any start and set of blocked cells.
+#[derive(Clone, Debug)]
+pub struct Planner {
+    grid: Grid,
+    nbr: Vec<[u32; 4]>,
+    rewards: RewardTable,
+    gamma: f64,
+    goal: usize,
+    tol: f64,
+    base_v: Vec<f64>,
+    base_pol: Vec<u8>,
+    v: Vec<f64>,
+    pol: Vec<u8>,
+    blocked: Vec<bool>,
+    /// Whether `v`/`pol` hold a solution with `blocked` (false: use the base solution).
+    use_work: bool,
+    state: Vec<u8>,
+    stack: Vec<u32>,
+    seen: Vec<u32>,
+    seen_stamp: u32,
+    path: Vec<Cell>,
+    sweeps: u32,
+}
+
+impl Planner {
+    /// Builds the planner and solves the unblocked grid. `rewards` must have one entry per cell
+    /// (four per cell for moves); `goal` is a cell of `grid`; `gamma` in `[0, 1)`.
+    /// Inputs that break these are clamped rather than trusted: a planner never panics.
+    pub fn new(grid: Grid, rewards: RewardTable, gamma: f64, goal: Cell) -> Planner {
+        let n = grid.len();
+        let gamma = if gamma.is_finite() {
+            gamma.clamp(0.0, 0.999_999)
+        } else {
+            0.9
+        };
+        let goal = grid.index(goal).unwrap_or(0);
+        let mut p = Planner {
+            grid,
+            nbr: grid.neighbour_table(),
+            rewards: RewardTable {
+                moves: Vec::new(),
+                stay: Vec::new(),
+            },
+            gamma,
+            goal,
+            tol: 0.0,
+            base_v: vec![0.0; n],
+            base_pol: vec![NO_ACTION; n],
+            v: vec![0.0; n],
+            pol: vec![NO_ACTION; n],
+            blocked: vec![false; n],
+            use_work: false,
+            state: vec![0; n],
+            stack: Vec::with_capacity(n),
+            seen: vec![0; n],
+            seen_stamp: 0,
+            path: Vec::with_capacity(n + 1),
+            sweeps: 0,
+        };
+        p.install(rewards);
+        // Start from the greedy policy for the immediate reward, then iterate to the optimum.
+        for s in 0..n {
+            p.pol[s] = p.greedy_initial(s);
+        }
+        p.solve_base();
+        p
+    }
+
+    /// Replaces the reward and solves the unblocked grid again, starting from the previous
+    /// optimum (cheap when the reward changed little). Reuses every buffer.
+    pub fn set_rewards(&mut self, rewards: RewardTable) {
+        self.install(rewards);
+        self.pol.copy_from_slice(&self.base_pol);
+        self.solve_base();
+    }
+
+    fn install(&mut self, mut rewards: RewardTable) {
+        let n = self.grid.len();
+        rewards.moves.resize(4 * n, 0.0);
+        rewards.stay.resize(n, 0.0);
+        for r in rewards.moves.iter_mut().chain(rewards.stay.iter_mut()) {
+            if !r.is_finite() {
+                *r = 0.0;
+            }
+        }
+        let scale = rewards.max_abs() / (1.0 - self.gamma);
+        self.tol = TIE * scale.max(f64::MIN_POSITIVE);
+        self.rewards = rewards;
+    }
+
+    fn solve_base(&mut self) {
+        self.blocked.fill(false);
+        self.use_work = false;
+        self.iterate();
+        self.base_v.copy_from_slice(&self.v);
+        self.base_pol.copy_from_slice(&self.pol);
+    }
+
+    /// The neighbour table (cell index → neighbour per move, [`NONE`] off the grid).
+    pub fn neighbours(&self) -> &[[u32; 4]] {
+        &self.nbr
+    }
+
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    pub fn gamma(&self) -> f64 {
+        self.gamma
+    }
+
+    pub fn goal(&self) -> Cell {
+        // The goal index was validated (or clamped) in `new`.
+        self.grid.cell(self.goal).unwrap_or(Cell::new(0, 0))
+    }
+
+    pub fn rewards(&self) -> &RewardTable {
+        &self.rewards
+    }
+
+    /// Policy-improvement sweeps of the last solve (a measure of its work).
+    pub fn last_sweeps(&self) -> u32 {
+        self.sweeps
+    }
+
+    /// Plans from `start` with the given cells blocked (moves into them are voided), starting
+    /// from the unblocked optimum. Allocates nothing.
+    pub fn replan(&mut self, start: Cell, blocked: &[Cell]) -> Result<PlanRef<'_>, PlanError> {
+        let s = self.grid.index(start).ok_or(PlanError::StartOutside(start))?;
+        for &b in blocked {
+            if !self.grid.contains(b) {
+                return Err(PlanError::BlockedOutside(b));
+            }
+        }
+        if blocked.contains(&start) {
+            return Err(PlanError::StartBlocked(start));
+        }
+        self.set_blocked(blocked);
+        Ok(self.rollout(s))
+    }
+
+    /// Like [`Planner::replan`] but copies the path into `out` (cleared first); returns whether
+    /// the destination was reached. Allocates only if `out` lacks capacity.
+    pub fn replan_into(
+        &mut self,
+        start: Cell,
+        blocked: &[Cell],
+        out: &mut Vec<Cell>,
+    ) -> Result<bool, PlanError> {
+        let plan = self.replan(start, blocked)?;
+        out.clear();
+        out.extend_from_slice(plan.path);
+        Ok(plan.reached_goal)
+    }
+
+    /// The route from `start` under the current solution (the last `replan`'s blocked cells),
+    /// without solving again.
+    pub fn route_from(&mut self, start: Cell) -> Option<PlanRef<'_>> {
+        let s = self.grid.index(start)?;
+        if self.blocked[s] && self.use_work {
+            return None;
+        }
+        Some(self.rollout(s))
+    }
+
+    /// The move the current solution takes from `cell` (`None` at the destination, in a
+    /// blocked cell, or where no move is possible).
+    pub fn next_move(&self, cell: Cell) -> Option<Move> {
+        let s = self.grid.index(cell)?;
+        Move::from_index(self.policy()[s] as usize)
+    }
+
+    /// The optimal value of `cell` under the current solution.
+    pub fn value(&self, cell: Cell) -> Option<f64> {
+        let s = self.grid.index(cell)?;
+        Some(self.values()[s])
+    }
+
+    /// Values of the current solution, by cell index.
+    pub fn values(&self) -> &[f64] {
+        if self.use_work { &self.v } else { &self.base_v }
+    }
+
+    /// Per cell index, the move code of the current solution (0..4 = [`Move`] index,
+    /// 4 = stay at the destination, 5 = none).
+    pub fn policy(&self) -> &[u8] {
+        if self.use_work {
+            &self.pol
+        } else {
+            &self.base_pol
+        }
+    }
+
+    /// The value of taking move `m` from `cell` under the current solution (`None` if voided).
+    pub fn q_value(&self, cell: Cell, m: Move) -> Option<f64> {
+        let s = self.grid.index(cell)?;
+        let t = self.target(s, m.index())?;
+        Some(self.rewards.moves[4 * s + m.index()] + self.gamma * self.values()[t])
+    }
+
+    /// For every cell index: whether the current policy leads from it to the destination.
+    /// Writes into `out` (resized to the number of cells).
+    pub fn reaches_goal(&mut self, out: &mut Vec<bool>) {
+        let n = self.grid.len();
+        out.clear();
+        out.resize(n, false);
+        // 0 unknown, 1 on the current walk, 2 resolved.
+        self.state.fill(0);
+        for s in 0..n {
+            if self.state[s] != 0 {
+                continue;
+            }
+            self.stack.clear();
+            let mut u = s;
+            let reach;
+            loop {
+                if self.state[u] == 2 {
+                    reach = out[u];
+                    break;
+                }
+                if self.state[u] == 1 || self.is_blocked(u) {
+                    reach = false;
+                    break;
+                }
+                if u == self.goal {
+                    reach = true;
+                    self.state[u] = 2;
+                    out[u] = true;
+                    break;
+                }
+                self.state[u] = 1;
+                self.stack.push(u as u32);
+                match self.successor_of(u) {
+                    Some(w) if w != u => u = w,
+                    _ => {
+                        reach = false;
+                        break;
+                    }
+                }
+            }
+            while let Some(w) = self.stack.pop() {
+                self.state[w as usize] = 2;
+                out[w as usize] = reach;
+            }
+        }
+    }
+
+    fn is_blocked(&self, s: usize) -> bool {
+        self.use_work && self.blocked[s]
+    }
+
+    fn successor_of(&self, s: usize) -> Option<usize> {
+        let a = self.policy()[s];
+        if a < 4 {
+            let t = self.nbr[s][a as usize];
+            (t != NONE).then_some(t as usize)
+        } else {
+            Some(s)
+        }
+    }
+
+    fn set_blocked(&mut self, blocked: &[Cell]) {
+        self.blocked.fill(false);
+        for &b in blocked {
+            if let Some(i) = self.grid.index(b) {
+                self.blocked[i] = true;
+            }
+        }
+        if blocked.is_empty() {
+            self.use_work = false;
+            self.sweeps = 0;
+            return;
+        }
+        self.use_work = true;
+        // Warm start: keep every action that is still possible, replace the others by the
+        // best available move under the unblocked values.
+        self.v.copy_from_slice(&self.base_v);
+        for s in 0..self.grid.len() {
+            let keep = self.base_pol[s];
+            self.pol[s] = if self.blocked[s] {
+                NO_ACTION
+            } else if s == self.goal {
+                STAY
+            } else if keep < 4 && self.target(s, keep as usize).is_some() {
+                keep
+            } else {
+                self.best_action(s).0
+            };
+        }
+        self.iterate();
+    }
+
+    /// The cell index reached by move `a` from `s`, if the move is possible.
+    #[inline]
+    fn target(&self, s: usize, a: usize) -> Option<usize> {
+        let t = self.nbr[s][a];
+        if t == NONE || self.blocked[t as usize] {
+            None
+        } else {
+            Some(t as usize)
+        }
+    }
+
+    fn greedy_initial(&self, s: usize) -> u8 {
+        if s == self.goal {
+            return STAY;
+        }
+        let mut best = NO_ACTION;
+        let mut best_r = f64::NEG_INFINITY;
+        for a in 0..4 {
+            if let Some(t) = self.target(s, a) {
+                let r = self.rewards.stay[t];
+                if r > best_r {
+                    best_r = r;
+                    best = a as u8;
+                }
+            }
+        }
+        best
+    }
+
+    /// Best action at `s` under `self.v`, with the tie-break: `(action, q)`.
+    #[inline]
+    fn best_action(&self, s: usize) -> (u8, f64) {
+        let mut qs = [f64::NEG_INFINITY; 4];
+        let mut max = f64::NEG_INFINITY;
+        for (a, q) in qs.iter_mut().enumerate() {
+            if let Some(t) = self.target(s, a) {
+                *q = self.rewards.moves[4 * s + a] + self.gamma * self.v[t];
+                max = max.max(*q);
+            }
+        }
+        if max == f64::NEG_INFINITY {
+            return (NO_ACTION, self.rewards.stay[s] + self.gamma * self.v[s]);
+        }
+        for (a, q) in qs.iter().enumerate() {
+            if *q >= max - self.tol {
+                return (a as u8, *q);
+            }
+        }
+        (NO_ACTION, max)
+    }
+
+    /// Policy iteration on `self.pol`/`self.v` until no cell improves.
+    fn iterate(&mut self) {
+        let n = self.grid.len();
+        // Each improving sweep raises the value of at least one cell by more than the
+        // tolerance; the cap only guards against floating-point pathologies.
+        let cap = 4 * n as u32 + 64;
+        self.sweeps = 0;
+        loop {
+            self.evaluate();
+            self.sweeps += 1;
+            let mut changed = false;
+            for s in 0..n {
+                if s == self.goal || self.blocked[s] {
+                    continue;
+                }
+                let cur = self.pol[s];
+                let cur_q = if cur < 4 {
+                    match self.target(s, cur as usize) {
+                        Some(t) => self.rewards.moves[4 * s + cur as usize] + self.gamma * self.v[t],
+                        None => f64::NEG_INFINITY,
+                    }
+                } else {
+                    f64::NEG_INFINITY
+                };
+                let (a, q) = self.best_action(s);
+                if a != cur && q > cur_q + self.tol {
+                    self.pol[s] = a;
+                    changed = true;
+                }
+            }
+            if !changed || self.sweeps >= cap {
+                break;
+            }
+        }
+        // Apply the documented tie-break to the converged values.
+        for s in 0..n {
+            if s != self.goal && !self.blocked[s] {
+                self.pol[s] = self.best_action(s).0;
+            }
+        }
+    }
+
+    /// Exact values of the deterministic policy `self.pol` into `self.v`.
+    fn evaluate(&mut self) {
+        let n = self.grid.len();
+        let g = self.gamma;
+        self.state.fill(0);
+        for s0 in 0..n {
+            if self.state[s0] != 0 {
+                continue;
+            }
+            self.stack.clear();
+            let mut u = s0;
+            while self.state[u] == 0 {
+                self.state[u] = 1;
+                self.stack.push(u as u32);
+                u = self.succ(u);
+            }
+            if self.state[u] == 1 {
+                // `u` closes a cycle: it is on the stack. Its value in closed form, then the
+                // rest of the cycle backwards.
+                let p = self.stack.iter().rposition(|&w| w as usize == u).unwrap_or(0);
+                let len = self.stack.len() - p;
+                let mut sum = 0.0;
+                let mut disc = 1.0;
+                for i in 0..len {
+                    let w = self.stack[p + i] as usize;
+                    sum += disc * self.reward_of(w);
+                    disc *= g;
+                }
+                self.v[u] = sum / (1.0 - disc);
+                for i in (1..len).rev() {
+                    let w = self.stack[p + i] as usize;
+                    let next = self.succ(w);
+                    self.v[w] = self.reward_of(w) + g * self.v[next];
+                    self.state[w] = 2;
+                }
+                self.state[u] = 2;
+                self.stack.truncate(p);
+            }
+            while let Some(w) = self.stack.pop() {
+                let w = w as usize;
+                let next = self.succ(w);
+                self.v[w] = self.reward_of(w) + g * self.v[next];
+                self.state[w] = 2;
+            }
+        }
+    }
+
+    #[inline]
+    fn succ(&self, s: usize) -> usize {
+        let a = self.pol[s];
+        if a < 4 {
+            let t = self.nbr[s][a as usize];
+            if t != NONE {
+                return t as usize;
+            }
+        }
+        s
+    }
+
+    #[inline]
+    fn reward_of(&self, s: usize) -> f64 {
+        let a = self.pol[s];
+        if a < 4 && self.nbr[s][a as usize] != NONE {
+            self.rewards.moves[4 * s + a as usize]
+        } else {
+            self.rewards.stay[s]
+        }
+    }
+
+    /// Follows the current policy from cell index `s`.
+    fn rollout(&mut self, s: usize) -> PlanRef<'_> {
+        self.seen_stamp = self.seen_stamp.wrapping_add(1);
+        if self.seen_stamp == 0 {
+            self.seen.fill(0);
+            self.seen_stamp = 1;
+        }
+        let stamp = self.seen_stamp;
+        self.path.clear();
+        let mut u = s;
+        let mut reached = false;
+        loop {
+            if self.seen[u] == stamp {
+                break;
+            }
+            self.seen[u] = stamp;
+            if let Some(c) = self.grid.cell(u) {
+                self.path.push(c);
+            }
+            if u == self.goal {
+                reached = true;
+                break;
+            }
+            match self.successor_of(u) {
+                Some(w) if w != u => u = w,
+                _ => break,
+            }
+        }
+        PlanRef {
+            path: &self.path,
+            reached_goal: reached,
+        }
+    }
+}
+
+/// Convenience: one plan, owned. Builds a planner (solving the unblocked grid) and re-plans.
+pub fn plan(
+    grid: Grid,
+    rewards: RewardTable,
+    gamma: f64,
+    goal: Cell,
+    start: Cell,
+    blocked: &[Cell],
+) -> Result<Plan, PlanError> {
+    let mut p = Planner::new(grid, rewards, gamma, goal);
+    let r = p.replan(start, blocked)?;
+    Ok(Plan {
+        path: r.path.to_vec(),
+        reached_goal: r.reached_goal,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Brute-force value iteration, the oracle for the policy-iteration solver.
+    fn value_iteration(
+        grid: &Grid,
+        r: &RewardTable,
+        gamma: f64,
+        goal: usize,
+        blocked: &[bool],
+    ) -> Vec<f64> {
+        let nbr = grid.neighbour_table();
+        let n = grid.len();
+        let mut v = vec![0.0; n];
+        for _ in 0..5000 {
+            let mut next = v.clone();
+            for s in 0..n {
+                if blocked[s] {
+                    continue;
+                }
+                if s == goal {
+                    next[s] = r.stay[s] + gamma * v[s];
+                    continue;
+                }
+                let mut best = f64::NEG_INFINITY;
+                for a in 0..4 {
+                    let t = nbr[s][a];
+                    if t != NONE && !blocked[t as usize] {
+                        best = best.max(r.moves[4 * s + a] + gamma * v[t as usize]);
+                    }
+                }
+                next[s] = if best.is_finite() { best } else { r.stay[s] + gamma * v[s] };
+            }
+            v = next;
+        }
+        v
+    }
+
+    fn lcg_rewards(n: usize, seed: u64) -> Vec<f64> {
+        let mut x = seed;
+        (0..n)
+            .map(|_| {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                ((x >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+            })
+            .collect()
+    }
+
+    #[test]
+    fn policy_iteration_matches_value_iteration() {
+        let g = Grid::unit(6, 5).unwrap();
+        for seed in 1..20 {
+            let r = RewardTable::from_cells(&lcg_rewards(g.len(), seed));
+            let goal = Cell::new(seed as u32 % 6, 4);
+            let mut p = Planner::new(g, r.clone(), 0.9, goal);
+            let oracle = value_iteration(&g, &r, 0.9, g.index(goal).unwrap(), &vec![false; 30]);
+            for (a, b) in p.values().iter().zip(&oracle) {
+                assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+            }
+            let blocked = [Cell::new(2, 2), Cell::new(3, 1)];
+            p.replan(Cell::new(0, 0), &blocked).unwrap();
+            let mut mask = vec![false; 30];
+            for b in blocked {
+                mask[g.index(b).unwrap()] = true;
+            }
+            let oracle = value_iteration(&g, &r, 0.9, g.index(goal).unwrap(), &mask);
+            for s in 0..30 {
+                if !mask[s] {
+                    assert!((p.values()[s] - oracle[s]).abs() < 1e-9);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn follows_the_rewarded_corridor() {
+        // Reward 0 along row 0 and column 4, −1 elsewhere; goal at (4,3).
+        let g = Grid::unit(5, 4).unwrap();
+        let mut r = vec![-1.0; 20];
+        for c in 0..5 {
+            r[c] = 0.0;
+        }
+        for row in 0..4 {
+            r[row * 5 + 4] = 0.0;
+        }
+        r[19] = 1.0;
+        let mut p = Planner::new(g, RewardTable::from_cells(&r), 0.9, Cell::new(4, 3));
+        let plan = p.replan(Cell::new(0, 0), &[]).unwrap();
+        assert!(plan.reached_goal);
+        let cells: Vec<(u32, u32)> = plan.path.iter().map(|c| (c.col, c.row)).collect();
+        assert_eq!(cells, vec![(0, 0), (1, 0), (2, 0), (3, 0), (4, 0), (4, 1), (4, 2), (4, 3)]);
+        // Blocking (4,1) forces a detour through (3,1), (3,2).
+        let plan = p.replan(Cell::new(0, 0), &[Cell::new(4, 1)]).unwrap();
+        assert!(plan.reached_goal);
+        assert!(!plan.path.contains(&Cell::new(4, 1)));
+        assert_eq!(plan.path.last(), Some(&Cell::new(4, 3)));
+        // Unblocking restores the route.
+        let again = p.replan(Cell::new(0, 0), &[]).unwrap().path.len();
+        assert_eq!(again, 8);
+    }
+
+    #[test]
+    fn ties_go_east_then_north() {
+        let g = Grid::unit(3, 3).unwrap();
+        let mut p = Planner::new(g, RewardTable::from_cells(&[0.0; 9]), 0.5, Cell::new(2, 2));
+        // All rewards equal: every move ties, so the first in order (east) wins, then north at
+        // the east edge.
+        let plan = p.replan(Cell::new(0, 0), &[]).unwrap();
+        let expect = [(0, 0), (1, 0), (2, 0), (2, 1), (2, 2)].map(|(c, r)| Cell::new(c, r));
+        assert_eq!(plan.path, &expect[..]);
+    }
+
+    #[test]
+    fn unreachable_goal_and_errors() {
+        let g = Grid::unit(3, 3).unwrap();
+        let mut p = Planner::new(g, RewardTable::from_cells(&[0.0; 9]), 0.9, Cell::new(2, 2));
+        let wall = [Cell::new(1, 0), Cell::new(1, 1), Cell::new(1, 2)];
+        let plan = p.replan(Cell::new(0, 0), &wall).unwrap();
+        assert!(!plan.reached_goal);
+        assert_eq!(plan.path[0], Cell::new(0, 0));
+        assert_eq!(
+            p.replan(Cell::new(3, 0), &[]).unwrap_err(),
+            PlanError::StartOutside(Cell::new(3, 0))
+        );
+        assert_eq!(
+            p.replan(Cell::new(1, 1), &wall).unwrap_err(),
+            PlanError::StartBlocked(Cell::new(1, 1))
+        );
+        assert_eq!(
+            p.replan(Cell::new(0, 0), &[Cell::new(0, 9)]).unwrap_err(),
+            PlanError::BlockedOutside(Cell::new(0, 9))
+        );
+        let mut reach = Vec::new();
+        p.replan(Cell::new(0, 0), &wall).unwrap();
+        p.reaches_goal(&mut reach);
+        assert!(!reach[0] && reach[8] && reach[2]);
+    }
+
+    #[test]
+    fn garbage_inputs_do_not_panic() {
+        let g = Grid::unit(2, 2).unwrap();
+        let r = RewardTable {
+            moves: vec![f64::NAN; 3],
+            stay: vec![f64::INFINITY],
+        };
+        let mut p = Planner::new(g, r, f64::NAN, Cell::new(7, 7));
+        let plan = p.replan(Cell::new(1, 1), &[]).unwrap();
+        assert!(!plan.path.is_empty());
+    }
+}
