@@ -5,6 +5,8 @@
 //! that follows the learned reward — also around newly blocked cells.
 
 pub mod basis;
+pub mod clean;
+pub mod demo;
 pub mod grid;
 pub mod learn;
 pub mod lp;
@@ -13,3 +15,4 @@ pub mod planner;
 pub mod reward;
 pub mod rng;
 pub mod route;
+pub mod synth;

@@ -46,6 +46,8 @@ impl Rows {
 #[derive(Clone, Debug, Default)]
 pub struct Lp {
     cost: Vec<f64>,
+    /// Upper-triangle entries `(i, j, v)`, `i ≤ j`, of `P` in `½xᵀPx` (a QP when non-empty).
+    quad: Vec<(usize, usize, f64)>,
     eq: Rows,
     le: Rows,
 }
@@ -114,6 +116,12 @@ impl Lp {
 
     pub fn num_rows(&self) -> usize {
         self.eq.len() + self.le.len()
+    }
+
+    /// Adds `v` to `P[i][j]` (and, by symmetry, `P[j][i]`) of the objective's `½xᵀPx`.
+    /// `P` must be positive semidefinite.
+    pub fn quad(&mut self, i: usize, j: usize, v: f64) {
+        self.quad.push((i.min(j), i.max(j), v));
     }
 
     pub fn set_cost(&mut self, var: usize, cost: f64) {
@@ -223,7 +231,20 @@ impl Lp {
     pub fn solve(&self) -> Result<LpSolution, LpError> {
         let a = self.csc()?;
         let n = self.cost.len();
-        let p = CscMatrix::<f64>::zeros((n, n));
+        if let Some(&(i, j, v)) = self.quad.iter().find(|(i, j, v)| *j >= n || !v.is_finite() || *i > *j) {
+            return Err(LpError::BadData(format!("quadratic term ({i}, {j}) = {v}")));
+        }
+        let p = if self.quad.is_empty() {
+            CscMatrix::<f64>::zeros((n, n))
+        } else {
+            CscMatrix::new_from_triplets(
+                n,
+                n,
+                self.quad.iter().map(|q| q.0).collect(),
+                self.quad.iter().map(|q| q.1).collect(),
+                self.quad.iter().map(|q| q.2).collect(),
+            )
+        };
         let mut b = Vec::with_capacity(self.num_rows());
         b.extend_from_slice(&self.eq.rhs);
         b.extend_from_slice(&self.le.rhs);
@@ -234,13 +255,9 @@ impl Lp {
         if self.le.len() > 0 {
             cones.push(NonnegativeConeT(self.le.len()));
         }
-        let mut sb = DefaultSettingsBuilder::default();
-        sb.verbose(false).max_iter(400);
-        if let Ok(v) = std::env::var("LP_REF") { sb.iterative_refinement_max_iter(v.parse().unwrap()); }
-        if std::env::var("LP_NOEQ").is_ok() { sb.equilibrate_enable(false); }
-        if std::env::var("LP_NOPRE").is_ok() { sb.presolve_enable(false); }
-        if let Ok(v) = std::env::var("LP_TOL") { let t: f64 = v.parse().unwrap(); sb.tol_gap_abs(t).tol_gap_rel(t).tol_feas(t); }
-        let settings = sb
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(400)
             .build()
             .map_err(|e| LpError::Solver(format!("settings: {e:?}")))?;
         let cost = self.cost.clone();
@@ -254,7 +271,6 @@ impl Lp {
             Ok(r) => r?,
             Err(_) => return Err(LpError::Solver("the solver panicked".into())),
         };
-        if std::env::var("LP_INFO").is_ok() { eprintln!("linsolver {:?} it {}", solver.info.linsolver, solver.solution.iterations); }
         let sol = &solver.solution;
         let status = match sol.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => LpStatus::Optimal,
@@ -268,7 +284,12 @@ impl Lp {
         };
         Ok(LpSolution {
             status,
-            objective: self.cost.iter().zip(&sol.x).map(|(c, x)| c * x).sum(),
+            objective: self.cost.iter().zip(&sol.x).map(|(c, x)| c * x).sum::<f64>()
+                + self
+                    .quad
+                    .iter()
+                    .map(|&(i, j, v)| if i == j { 0.5 * v * sol.x[i] * sol.x[i] } else { v * sol.x[i] * sol.x[j] })
+                    .sum::<f64>(),
             x: sol.x.clone(),
             iterations: sol.iterations,
         })

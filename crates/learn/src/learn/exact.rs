@@ -1,55 +1,60 @@
-//! The default learner: exact, by cutting planes in coefficient space.
+//! The default learner: exact, by cutting planes.
 //!
 //! **What "exact" means.** A reward makes the demonstration the unique optimal route from its
 //! start iff at every route cell `s_t` every other move `a` (to `s'`) is worse:
-//! `ψ(s_t, a)·α + γ V*(s') < ψ(s_t, a_t)·α + γ c_{t+1}·α`, where `c_t` are the discounted
-//! feature sums of the route's remainder (its value is `c_t·α` once it is optimal) and `V*` is
-//! the optimal value. `V*(s') = max_p F(p)·α` over the paths `p` from `s'` (see
-//! [`super::features`]), so each condition is a family of linear inequalities in `α`, one per
-//! path. Since the conditions are homogeneous in `α`, "some reward makes the route the unique
-//! optimum" is the same as "the inequalities hold with margin 1 for some `α`".
+//! `R(s_t, a) + γ V*(s') < R(s_t, a_t) + γ V(s_{t+1})`, where `V(s_{t+1})` is the value of the
+//! rest of the route and `V*` the optimal value. `V*(s') = max_p F(p)·α` over the paths `p`
+//! from `s'` (see [`super::features`]), so each condition is a family of linear inequalities in
+//! the coefficients `α`, one per path. They are homogeneous in `α`: "some reward makes the
+//! route the unique optimum" is the same as "they hold with margin 1 for some `α`".
 //!
 //! **Phase 1, realisability.** Start with one path per condition — the quickest way from `s'`
 //! back onto the route and along it (the optimal path under the reward one hopes for) — and
-//! solve the small LP: margin ≥ 1 on every row, `|α| ≤ 1/REALISABLE`, least `‖α‖₁`. Then plan on
-//! the reward found: wherever the optimal path from some `s'` beats the route by more than the
-//! LP allowed, add that path and solve again. Each LP is a relaxation of the exact conditions,
-//! so an infeasible one *proves* the order cannot reproduce the route (at `|α| ≤ 1`, with a
-//! margin of more than [`REALISABLE`]); when planning finds no better path the route is the
-//! unique optimum — checked by the planner itself. It ends because there are finitely many
-//! policies; in practice after one to three LPs. The single LP over `α` and all values `V`
+//! maximise the margin `t` of all rows over `|α| ≤ 1` (always feasible: `α = 0` gives `t = 0`).
+//! Then plan on the reward found: wherever the optimal path from some `s'` beats the route by
+//! more than the LP allowed, add that path and solve again. Each LP is a relaxation of the
+//! exact conditions, so `t* ≤ REALISABLE` *proves* the order cannot reproduce the route; when
+//! planning finds no better path, `t*` is the exact largest margin and the route the unique
+//! optimum — checked by the planner itself. It ends because there are finitely many policies;
+//! in practice after one to three LPs. Paths found at one order are kept for the next (bases of
+//! higher order contain those of lower order). The single LP over `α` and all values
 //! ([`super::value_lp`]) decides the same question; the tests hold the two against each other.
 //!
 //! **Phase 2, shaping.** Many rewards reproduce the route; the product needs one that also
 //! behaves off it. Every off-route cell has a join target ([`super::target`]): a step along a
 //! shortest way onto the route, joining as far along as possible. The shaping LP keeps all
 //! route rows hard and adds, per off-route cell `s` and move `a` that does not bring it closer,
-//! the soft row "the target beats `a` by 1, up to slack `ξ_s ≥ 0`":
-//! `[ψ(s,a) − ψ(s,π)]·α + γ F(p)·α − γ M(π(s))·α ≤ −1 + ξ_s`, with `M` the feature sums of the
-//! target policy's own paths and `p` a path from `a`'s cell; it minimises `Σ w_s ξ_s + λ‖α‖₁`.
-//! `p` starts as the target path; where planning shows a cell going astray (or never reaching
-//! the destination) its row gets the actual optimal path — again a cut, now soft — and cells
-//! that never arrive weigh more. When `Σ ξ = 0` the target policy is optimal everywhere: the
-//! robot joins from anywhere by a shortest way, and the same shape (the route a ridge, falling
-//! away from it) makes a detour around a blocked route cell rejoin as early as it can. Shaping
-//! never costs the route: its rows stay hard, and the result is verified by planning.
+//! the soft row "the target beats `a` by 1, up to slack `ξ_s ≥ 0`", minimising
+//! `Σ w_s ξ_s + λ‖α‖₁`. The path from `a`'s cell starts as its target path; where planning
+//! shows a cell going astray its row also gets the path actually taken (a cut, now soft), and
+//! cells that never reach the destination weigh more. When `Σ ξ = 0` the target policy is
+//! optimal everywhere: the robot joins from anywhere by a shortest way, and the same shape (the
+//! route a ridge, falling away from it) makes a detour round a blocked route cell rejoin as
+//! early as it can. The route rows stay hard and the result is verified by planning.
+//!
+//! **Sparse programs.** The value of a target path is an LP variable `v_s` tied to its
+//! successor, `v_s = R(s, π(s)) + γ v_{π(s)}` (the target policy is a tree into the
+//! destination), so a route or shaping row valued by target paths has three entries, and the
+//! dense `R(s, ·) = ψ(s, ·)·α` appears once per cell instead of once per row.
 //!
 //! The coefficients are stored scaled to `|α| ≤ 1` (a positive scale changes no policy).
 
-use super::features::{Accumulator, PathWalker, SparseVec};
+use super::features::{path_features, Accumulator, Path, PathWalker, SparseVec};
 use super::target::JoinTargets;
 use super::{LearnError, Progress, Stage, Timer};
+use crate::basis::BasisKind;
 use crate::grid::{Grid, Move, NONE};
 use crate::lp::{Lp, LpError, LpStatus};
 use crate::planner::Planner;
-use crate::reward::{RewardSpace, RewardTable};
+use crate::reward::{RewardKind, RewardSpace, RewardTable};
 use crate::route::Route;
+use std::collections::HashMap;
 use std::ops::ControlFlow;
 
 /// The smallest margin (in reward units, with `|α| ≤ 1`) that counts as reproducing.
 pub const REALISABLE: f64 = 1e-6;
 
-/// Largest number of realisability LPs per order (a guard; usually 1–3).
+/// Largest number of LPs per order (a guard; usually 1–4).
 const MAX_ROUNDS: u32 = 40;
 
 /// Shaping LPs per order at most.
@@ -63,8 +68,13 @@ const SHAPE_ALL_BELOW: usize = 400;
 /// the margin 1 on the route).
 const LAMBDA: f64 = 1e-3;
 
-/// How much more than the LP allowed a route row may lose before it is cut again.
+/// The fraction of its margin a route row may lose to rounding before it is cut again.
 const VIOLATION: f64 = 1e-3;
+
+/// Shaping's box on `α`, in units of `1/t*` (the margin solution scaled to margin 1 fits ten
+/// times over). A box much larger than needed leaves the interior-point method badly
+/// conditioned.
+const SHAPE_BOX: f64 = 10.0;
 
 /// Extra weight on the shaping rows of a cell that never reaches the destination.
 const IMPROPER_WEIGHT: f64 = 10.0;
@@ -87,6 +97,7 @@ pub struct Problem<'a> {
     pub moves: Vec<Move>,
     /// Cell indices ordered so that every cell comes after its target-policy successor.
     order: Vec<usize>,
+    goal: usize,
 }
 
 impl<'a> Problem<'a> {
@@ -113,6 +124,7 @@ impl<'a> Problem<'a> {
             .collect();
         off.sort_by_key(|&s| targets.dist[s]);
         order.extend(off);
+        let goal = steps[steps.len() - 1];
         Problem {
             grid,
             route,
@@ -123,48 +135,40 @@ impl<'a> Problem<'a> {
             steps,
             moves,
             order,
+            goal,
         }
     }
 
-    fn last(&self) -> usize {
-        self.steps.len() - 1
+    fn succ(&self, s: usize) -> Option<usize> {
+        let a = self.tree[s] as usize;
+        let t = *self.nbr[s].get(a)?;
+        (t != NONE).then_some(t as usize)
     }
 
-    /// `M(s)`: feature sums of the target policy's path from every reachable cell.
-    fn tree_features(&self, space: &RewardSpace) -> Vec<SparseVec> {
-        let mut m = vec![SparseVec::default(); self.grid.len()];
-        let mut acc = Accumulator::new(space.dim());
-        let goal = self.steps[self.last()];
+    /// Values of the target policy under a reward, per cell index (0 where undefined).
+    fn tree_values(&self, table: &RewardTable) -> Vec<f64> {
+        let mut v = vec![0.0; self.grid.len()];
         for &s in &self.order {
-            if s == goal {
-                let f = 1.0 / (1.0 - self.gamma);
-                space.for_each_stay(s, |k, v| acc.add(k, v * f));
-            } else {
-                let a = self.tree[s] as usize;
-                let (Some(mv), next) = (Move::from_index(a), self.nbr[s].get(a).copied()) else {
-                    continue;
-                };
-                let Some(next) = next.filter(|n| *n != NONE) else {
-                    continue;
-                };
-                space.for_each_move(s, mv, |k, v| acc.add(k, v));
-                let succ = std::mem::take(&mut m[next as usize]);
-                acc.add_sparse(&succ, self.gamma);
-                m[next as usize] = succ;
-            }
-            m[s] = acc.take();
+            v[s] = match self.succ(s) {
+                _ if s == self.goal => table.stay[s] / (1.0 - self.gamma),
+                Some(t) => table.moves[4 * s + self.tree[s] as usize] + self.gamma * v[t],
+                None => 0.0,
+            };
         }
-        m
+        v
     }
 }
 
-/// A condition "one move beats another", as a base row; a cut adds `γ F(p)` for a path `p`
-/// from `target`.
+/// "At cell `s`, move `best` (to `via`) beats move `alt` (to `target`) by 1":
+/// `R(s, alt) − R(s, best) + γ·X − γ·v(via) ≤ −1`, with `X` the value of a path from `target`:
+/// its target path `v(target)`, or a stored path's `F(p)·α`.
+#[derive(Clone, Copy, Debug)]
 struct Condition {
-    /// The off-route cell it is about (shaping), or `usize::MAX` (route).
-    cell: usize,
+    s: usize,
+    best: Move,
+    via: usize,
+    alt: Move,
     target: usize,
-    base: SparseVec,
 }
 
 /// What one order gave.
@@ -201,6 +205,37 @@ impl Behaviour {
     fn key(&self) -> (usize, usize) {
         (self.improper.len(), self.astray.len())
     }
+
+    fn ideal(&self) -> bool {
+        self.key() == (0, 0)
+    }
+}
+
+/// Which program to build.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mode {
+    /// Maximise the margin `t` of the route rows, `|α| ≤ 1`. Always feasible (`α = 0, t = 0`),
+    /// bounded by the box: the solver never has to prove infeasibility, and the route is
+    /// realisable iff `t* > REALISABLE`.
+    Margin,
+    /// Route rows at margin 1 (feasible once a margin program found `t* > 0`: scale its `α`
+    /// by `1/t*`), soft rows with slack, least slack plus `λ‖α‖₁` over `|α| ≤ limit`.
+    Shape(f64),
+}
+
+/// What a solve gave.
+enum Solved {
+    Point { alpha: Vec<f64>, margin: f64 },
+    /// The solver gave up (shaping only).
+    Failed,
+}
+
+/// A row of a program: a condition and the path its alternative is valued by (`None`: the
+/// target path), soft for an off-route cell.
+struct Row {
+    cond: Condition,
+    path: Option<SparseVec>,
+    soft: bool,
 }
 
 pub(crate) struct Learner<'p, 'a> {
@@ -208,8 +243,13 @@ pub(crate) struct Learner<'p, 'a> {
     pub planner: Planner,
     pub work: LpWork,
     pub timer: Timer,
-    walker_dim: usize,
     walker: PathWalker,
+    /// Paths found to beat the route, per route condition, kept across orders.
+    route_paths: Vec<Vec<Path>>,
+    /// The same for shaping conditions, by `(cell, move)`.
+    soft_paths: HashMap<(usize, Move), Vec<Path>>,
+    /// The largest margin of the last order that reproduced (at `|α| ≤ 1`).
+    last_margin: f64,
 }
 
 impl<'p, 'a> Learner<'p, 'a> {
@@ -222,140 +262,173 @@ impl<'p, 'a> Learner<'p, 'a> {
             planner,
             work: LpWork::default(),
             timer,
-            walker_dim: 0,
-            walker: PathWalker::new(n, 0),
+            walker: PathWalker::new(n),
+            route_paths: Vec::new(),
+            soft_paths: HashMap::new(),
+            last_margin: REALISABLE,
         }
     }
 
-    /// Learns at one order (one reward space).
+    /// Learns at one order (one reward space). `known` says a basis contained in this one
+    /// already reproduced the route, so realisability needs no proof.
     pub fn run(
         &mut self,
         space: &RewardSpace,
         order: Option<u32>,
+        known: bool,
         progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
     ) -> Result<OrderResult, LearnError> {
         let p = self.problem;
         let d = space.dim();
-        if self.walker_dim != d {
-            self.walker = PathWalker::new(p.grid.len(), d);
-            self.walker_dim = d;
+        let mut acc = Accumulator::new(d);
+        let conds = route_conditions(p);
+        if self.route_paths.len() != conds.len() {
+            self.route_paths = vec![Vec::new(); conds.len()];
         }
-        let tree = p.tree_features(space);
-        let route_conds = route_conditions(p, space, &tree);
-        let mut hard: Vec<SparseVec> = route_conds
-            .iter()
-            .map(|c| with_path(&c.base, &tree[c.target], p.gamma))
-            .collect();
-        let mut rounds = 0;
-        let mut lin = vec![0.0; d];
-        if std::env::var("LIN").is_ok() {
-            let mut all = Vec::new();
-            for s in initial_shape_cells(p) { for c in soft_conditions(p, space, &tree, s, None) { all.push(with_path(&c.base, &tree[c.target], p.gamma)); } }
-            for r in &all { for (k, v) in r.terms() { lin[k] += v; } }
-            let top = lin.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            if top > 0.0 { for v in lin.iter_mut() { *v *= 0.5 * LAMBDA / top; } }
-        }
-
-        // Phase 1: realisability.
-        let alpha = loop {
-            rounds += 1;
-            report(progress, Stage::Margin, order, rounds)?;
-            let Some(alpha) = self.solve(d, &hard, &[], &[], &lin)? else {
-                return Ok(OrderResult {
-                    reproduces: false,
-                    coeffs: vec![0.0; d],
-                    shaped: false,
-                    rounds,
-                });
-            };
-            self.planner.set_rewards(space.table(&alpha));
-            if self.cut_route(space, &route_conds, &mut hard, &alpha) == 0 {
-                break alpha;
-            }
-            if rounds >= MAX_ROUNDS {
-                return Ok(OrderResult {
-                    reproduces: false,
-                    coeffs: scaled(&alpha),
-                    shaped: false,
-                    rounds,
-                });
-            }
-        };
-        if !self.reproduces() {
-            // The LP and the planner disagree only through rounding; do not hand out a
-            // reward that does not drive the route.
-            return Ok(OrderResult {
-                reproduces: false,
-                coeffs: scaled(&alpha),
-                shaped: false,
-                rounds,
+        let mut rows: Vec<Row> = Vec::new();
+        for (c, paths) in conds.iter().zip(&self.route_paths) {
+            rows.push(Row {
+                cond: *c,
+                path: None,
+                soft: false,
             });
+            for path in paths {
+                rows.push(Row {
+                    cond: *c,
+                    path: Some(path_features(space, &p.nbr, path, p.gamma, &mut acc)),
+                    soft: false,
+                });
+            }
+        }
+        let mut rounds = 0;
+        let fail = |rounds, coeffs: Vec<f64>| OrderResult {
+            reproduces: false,
+            coeffs,
+            shaped: false,
+            rounds,
+        };
+
+        // Phase 1: realisability (skipped when a contained basis already reproduced).
+        let mut best: Option<(Vec<f64>, Behaviour)> = None;
+        if !known {
+            loop {
+                rounds += 1;
+                report(progress, Stage::Margin, order, rounds)?;
+                let Solved::Point { alpha, margin } =
+                    self.solve(space, &rows, &[], Mode::Margin)?
+                else {
+                    return Ok(fail(rounds, vec![0.0; d]));
+                };
+                if margin <= REALISABLE {
+                    // The relaxation already allows no margin: no reward of this basis makes
+                    // the route the unique optimum.
+                    return Ok(fail(rounds, scaled(&alpha)));
+                }
+                let table = space.table(&alpha);
+                let tree_v = p.tree_values(&table);
+                self.planner.set_rewards(table);
+                if self.cut_route(space, &conds, &tree_v, margin, &mut rows, &mut acc) == 0 {
+                    if !self.reproduces() {
+                        // LP and planner disagree only through rounding: do not hand out a
+                        // reward that does not drive the route.
+                        return Ok(fail(rounds, scaled(&alpha)));
+                    }
+                    best = Some((alpha, self.behaviour()));
+                    self.last_margin = margin;
+                    break;
+                }
+                if rounds >= MAX_ROUNDS {
+                    return Ok(fail(rounds, scaled(&alpha)));
+                }
+            }
         }
 
-        // Phase 2: shaping.
-        let mut best = (alpha.clone(), self.behaviour());
-        let mut cells = initial_shape_cells(p);
-        let mut shaped_cell = vec![false; p.grid.len()];
-        let mut soft: Vec<Condition> = Vec::new();
-        let mut soft_rows: Vec<(usize, SparseVec)> = Vec::new();
+        // Phase 2: shaping. The box leaves room for the margin solution scaled to margin 1
+        // and more; a tight box keeps the program well conditioned.
+        let limit = SHAPE_BOX / self.last_margin.max(REALISABLE);
         let mut weight = vec![1.0; p.grid.len()];
-        let mut shaped = false;
-        for &s in &cells {
-            shaped_cell[s] = true;
-            for c in soft_conditions(p, space, &tree, s, None) {
-                soft_rows.push((s, with_path(&c.base, &tree[c.target], p.gamma)));
-                soft.push(c);
+        for s in initial_shape_cells(p) {
+            for c in soft_conditions(p, s, None) {
+                rows.push(Row {
+                    cond: c,
+                    path: None,
+                    soft: true,
+                });
+                for path in self.soft_paths.get(&(s, c.alt)).into_iter().flatten() {
+                    rows.push(Row {
+                        cond: c,
+                        path: Some(path_features(space, &p.nbr, path, p.gamma, &mut acc)),
+                        soft: true,
+                    });
+                }
             }
         }
         let mut shape_rounds = 0;
-        while std::env::var("NOSHAPE").is_err() && shape_rounds < SHAPE_ROUNDS && best.1.key() != (0, 0) && rounds < MAX_ROUNDS {
-            shape_rounds += 1;
+        let mut shaped = false;
+        while shape_rounds < SHAPE_ROUNDS
+            && rounds < MAX_ROUNDS
+            && best.as_ref().is_none_or(|b| !b.1.ideal())
+        {
             rounds += 1;
             report(progress, Stage::Shaping, order, rounds)?;
-            let Some(alpha) = self.solve(d, &hard, &soft_rows, &weight, &[])? else {
+            let Solved::Point { alpha, .. } = self.solve(space, &rows, &weight, Mode::Shape(limit))? else {
                 break;
             };
-            self.planner.set_rewards(space.table(&alpha));
-            if self.cut_route(space, &route_conds, &mut hard, &alpha) > 0 {
+            let table = space.table(&alpha);
+            let tree_v = p.tree_values(&table);
+            self.planner.set_rewards(table);
+            if self.cut_route(space, &conds, &tree_v, 1.0, &mut rows, &mut acc) > 0 {
                 // Shaping found a way round a route row: cut it and shape again.
                 continue;
             }
             if !self.reproduces() {
                 break;
             }
+            shape_rounds += 1;
             let behaviour = self.behaviour();
-            if std::env::var("DBG").is_ok() { eprintln!("  behaviour {:?} best {:?}", behaviour.key(), best.1.key()); }
-            if behaviour.key() < best.1.key() {
-                best = (alpha.clone(), behaviour.clone());
+            let improved = best.as_ref().is_none_or(|b| behaviour.key() < b.1.key());
+            if improved {
+                best = Some((alpha, behaviour.clone()));
                 shaped = true;
-            } else if shape_rounds > 1 {
+            }
+            if behaviour.ideal() || !improved {
                 break;
             }
-            // Where a cell goes astray, the soft row of that move gets the path it actually
-            // takes; cells that never arrive weigh more; unshaped cells join in.
+            // Where a cell goes astray, its soft row for that move also gets the path the cell
+            // actually takes; cells that never arrive weigh more.
             for &s in &behaviour.improper {
                 weight[s] *= IMPROPER_WEIGHT;
             }
             for &(s, m) in &behaviour.astray {
-                if !shaped_cell[s] {
-                    shaped_cell[s] = true;
-                    cells.push(s);
+                let Some(c) = soft_conditions(p, s, Some(m)).pop() else {
+                    continue;
+                };
+                let path = self.walker.walk(&p.nbr, self.planner.policy(), c.target);
+                let f = path_features(space, &p.nbr, &path, p.gamma, &mut acc);
+                let pool = self.soft_paths.entry((s, m)).or_default();
+                if !pool.contains(&path) {
+                    pool.push(path);
                 }
-                for c in soft_conditions(p, space, &tree, s, Some(m)) {
-                    let f = self.walker.features(
-                        space,
-                        &p.nbr,
-                        self.planner.policy(),
-                        c.target,
-                        p.gamma,
-                    );
-                    soft_rows.push((c.cell, with_path(&c.base, &f, p.gamma)));
-                    soft.push(c);
+                if !rows.iter().any(|r| r.soft && r.cond.s == s) {
+                    // A cell outside the initial set (large grids): its target row too.
+                    rows.push(Row {
+                        cond: c,
+                        path: None,
+                        soft: true,
+                    });
                 }
+                rows.push(Row {
+                    cond: c,
+                    path: Some(f),
+                    soft: true,
+                });
             }
         }
         report(progress, Stage::Verifying, order, rounds)?;
-        let coeffs = scaled(&best.0);
+        let Some((alpha, _)) = best else {
+            return Ok(fail(rounds, vec![0.0; d]));
+        };
+        let coeffs = scaled(&alpha);
         self.planner.set_rewards(space.table(&coeffs));
         let reproduces = self.reproduces();
         Ok(OrderResult {
@@ -366,81 +439,120 @@ impl<'p, 'a> Learner<'p, 'a> {
         })
     }
 
-    /// The LP: `hard` rows `≤ −1`; `soft` rows `≤ −1 + ξ_cell` with cost `weight[cell]·ξ`;
+    /// The LP: hard rows `≤ −1`; soft rows `≤ −1 + ξ_s` with cost `weight[s]·ξ_s`;
     /// `|α| ≤ 1/REALISABLE`; minimise the slack plus `λ‖α‖₁`. `None` when infeasible.
     fn solve(
         &mut self,
-        d: usize,
-        hard: &[SparseVec],
-        soft: &[(usize, SparseVec)],
+        space: &RewardSpace,
+        rows: &[Row],
         weight: &[f64],
-        lin: &[f64],
-    ) -> Result<Option<Vec<f64>>, LearnError> {
-        let mut lp = Lp::new();
-        lp.vars(d, 0.0);
-        for (k, c) in lin.iter().enumerate() {
-            lp.set_cost(k, *c);
+        mode: Mode,
+    ) -> Result<Solved, LearnError> {
+        let p = self.problem;
+        let d = space.dim();
+        let mut b = Builder::new(p, space, mode);
+        let mut xi_of: HashMap<usize, usize> = HashMap::new();
+        let mut terms: Vec<(usize, f64)> = Vec::new();
+        for row in rows {
+            if row.soft && mode == Mode::Margin {
+                continue;
+            }
+            let c = &row.cond;
+            terms.clear();
+            if space.kind() == RewardKind::Directional {
+                b.reward_terms(c.s, Some(c.alt), 1.0, &mut terms);
+                b.reward_terms(c.s, Some(c.best), -1.0, &mut terms);
+            }
+            match &row.path {
+                None => {
+                    let v = b.value(c.target);
+                    terms.push((v, p.gamma));
+                }
+                Some(f) => terms.extend(f.terms().map(|(k, v)| (k, p.gamma * v))),
+            }
+            let via = b.value(c.via);
+            terms.push((via, -p.gamma));
+            if row.soft {
+                let xi = *xi_of.entry(c.s).or_insert_with(|| {
+                    let v = b.lp.var(weight[c.s]);
+                    b.lp.bound(v, 0.0, f64::INFINITY);
+                    v
+                });
+                terms.push((xi, -1.0));
+            }
+            match b.margin {
+                Some(t) => {
+                    terms.push((t, 1.0));
+                    b.lp.le(terms.iter().copied(), 0.0);
+                }
+                None => b.lp.le(terms.iter().copied(), -1.0),
+            }
         }
-        let u0 = lp.vars(d, LAMBDA);
-        for k in 0..d {
-            lp.bound(k, -1.0 / REALISABLE, 1.0 / REALISABLE);
-            lp.le([(k, 1.0), (u0 + k, -1.0)], 0.0);
-            lp.le([(k, -1.0), (u0 + k, -1.0)], 0.0);
-        }
-        for row in hard {
-            lp.le(row.terms(), -1.0);
-        }
-        let mut xi_of = std::collections::HashMap::new();
-        for (s, row) in soft {
-            let xi = *xi_of.entry(*s).or_insert_with(|| {
-                let v = lp.var(weight[*s]);
-                lp.bound(v, 0.0, f64::INFINITY);
-                v
-            });
-            lp.le(row.terms().chain([(xi, -1.0)]), -1.0);
-        }
+        let margin_var = b.margin;
+        let lp = b.lp;
         let t0 = self.timer.now();
-        let sol = lp.solve().map_err(LearnError::Solver)?;
-        if std::env::var("DBG").is_ok() { eprintln!("  lp vars {} rows {} soft {} hard {} it {} {:?} {:?}", lp.num_vars(), lp.num_rows(), soft.len(), hard.len(), sol.iterations, sol.status, self.timer.now().saturating_sub(t0)); }
+        let sol = lp.solve();
         self.work.solves += 1;
-        self.work.iterations += sol.iterations;
         self.work.nanos += self.timer.now().saturating_sub(t0).as_nanos();
+        let sol = match sol {
+            Ok(sol) => sol,
+            // Shaping is an improvement on a reward already found: a solver that gives up
+            // there costs only the improvement.
+            Err(_) if matches!(mode, Mode::Shape(_)) => return Ok(Solved::Failed),
+            Err(e) => return Err(LearnError::Solver(e)),
+        };
+        self.work.iterations += sol.iterations;
         match sol.status {
-            LpStatus::Optimal => Ok(Some(sol.x[..d].to_vec())),
-            LpStatus::Infeasible => Ok(None),
-            LpStatus::Unbounded => Err(LearnError::Solver(LpError::Solver(
-                "the learning program is unbounded".into(),
-            ))),
+            LpStatus::Optimal => Ok(Solved::Point {
+                alpha: sol.x[..d].to_vec(),
+                margin: margin_var.map_or(1.0, |t| sol.x[t]),
+            }),
+            // Neither program can be infeasible or unbounded (see `Mode`); if the solver says
+            // so anyway, treat it as a failed solve.
+            LpStatus::Infeasible | LpStatus::Unbounded if matches!(mode, Mode::Shape(_)) => Ok(Solved::Failed),
+            other => Err(LearnError::Solver(LpError::Solver(format!(
+                "the margin program ended {other:?}"
+            )))),
         }
     }
 
-    /// Adds a cut for every route condition the planner shows violated under `alpha` (the
-    /// optimal path from the alternative beats the route by more than the LP allowed);
+    /// Adds a row for every route condition the planner shows violated (the optimal path
+    /// from the alternative beats the route by more than the LP allowed), and keeps its path;
     /// returns how many.
     fn cut_route(
         &mut self,
         space: &RewardSpace,
         conds: &[Condition],
-        hard: &mut Vec<SparseVec>,
-        alpha: &[f64],
+        tree_v: &[f64],
+        margin: f64,
+        rows: &mut Vec<Row>,
+        acc: &mut Accumulator,
     ) -> usize {
         let p = self.problem;
-        let mut added = 0;
-        for c in conds {
-            let lhs = c.base.dot(alpha) + p.gamma * self.planner.values()[c.target];
-            if lhs > -1.0 + VIOLATION {
-                let f = self.walker.features(
-                    space,
-                    &p.nbr,
-                    self.planner.policy(),
-                    c.target,
-                    p.gamma,
-                );
-                hard.push(with_path(&c.base, &f, p.gamma));
-                added += 1;
+        let table = self.planner.rewards();
+        let values = self.planner.values();
+        let mut violated = Vec::new();
+        for (i, c) in conds.iter().enumerate() {
+            let lhs = table.moves[4 * c.s + c.alt.index()] - table.moves[4 * c.s + c.best.index()]
+                + p.gamma * values[c.target]
+                - p.gamma * tree_v[c.via];
+            if lhs > -margin * (1.0 - VIOLATION) {
+                violated.push(i);
             }
         }
-        added
+        for &i in &violated {
+            let c = conds[i];
+            let path = self.walker.walk(&p.nbr, self.planner.policy(), c.target);
+            rows.push(Row {
+                cond: c,
+                path: Some(path_features(space, &p.nbr, &path, p.gamma, acc)),
+                soft: false,
+            });
+            if !self.route_paths[i].contains(&path) {
+                self.route_paths[i].push(path);
+            }
+        }
+        violated.len()
     }
 
     /// Whether the planner's current solution drives the route with a strict margin.
@@ -482,6 +594,111 @@ impl<'p, 'a> Learner<'p, 'a> {
     }
 }
 
+/// Builds one program, creating value and reward variables as rows need them.
+struct Builder<'b, 'a> {
+    lp: Lp,
+    /// The margin variable (margin program).
+    margin: Option<usize>,
+    p: &'b Problem<'a>,
+    space: &'b RewardSpace,
+    /// Value variable per cell index (`usize::MAX`: none yet).
+    value: Vec<usize>,
+    chain: Vec<usize>,
+}
+
+impl<'b, 'a> Builder<'b, 'a> {
+    fn new(p: &'b Problem<'a>, space: &'b RewardSpace, mode: Mode) -> Builder<'b, 'a> {
+        let d = space.dim();
+        let mut lp = Lp::new();
+        lp.vars(d, 0.0);
+        let margin = match mode {
+            Mode::Margin => {
+                for k in 0..d {
+                    lp.bound(k, -1.0, 1.0);
+                }
+                let t = lp.var(-1.0);
+                // Bounded anyway by the box; the cap only keeps a route without any
+                // alternative move (a corridor) from making the program unbounded.
+                lp.le([(t, 1.0)], 1.0 / (1.0 - p.gamma));
+                Some(t)
+            }
+            Mode::Shape(limit) => {
+                let a0 = lp.vars(d, LAMBDA);
+                for k in 0..d {
+                    lp.bound(k, -limit, limit);
+                    lp.le([(k, 1.0), (a0 + k, -1.0)], 0.0);
+                    lp.le([(k, -1.0), (a0 + k, -1.0)], 0.0);
+                }
+                None
+            }
+        };
+        Builder {
+            lp,
+            margin,
+            p,
+            space,
+            value: vec![usize::MAX; p.grid.len()],
+            chain: Vec::new(),
+        }
+    }
+
+    /// The variable `v_s` of the target path's value from cell `s`, with the rows that tie it
+    /// to its successors (created on first use).
+    fn value(&mut self, s: usize) -> usize {
+        if self.value[s] != usize::MAX {
+            return self.value[s];
+        }
+        // Follow the tree to a cell that has a variable (or the destination), then create
+        // the chain backwards.
+        self.chain.clear();
+        let mut u = s;
+        loop {
+            self.chain.push(u);
+            if u == self.p.goal {
+                break;
+            }
+            match self.p.succ(u) {
+                Some(t) if self.value[t] == usize::MAX => u = t,
+                _ => break,
+            }
+        }
+        let mut terms = Vec::new();
+        let chain = std::mem::take(&mut self.chain);
+        for &c in chain.iter().rev() {
+            let v = self.lp.var(0.0);
+            self.value[c] = v;
+            terms.clear();
+            terms.push((v, 1.0));
+            if c == self.p.goal {
+                self.reward_terms(c, None, -1.0 / (1.0 - self.p.gamma), &mut terms);
+            } else if let Some(t) = self.p.succ(c) {
+                let m = Move::from_index(self.p.tree[c] as usize);
+                self.reward_terms(c, m, -1.0, &mut terms);
+                terms.push((self.value[t], -self.p.gamma));
+            }
+            self.lp.eq(terms.iter().copied(), 0.0);
+        }
+        self.chain = chain;
+        self.value[s]
+    }
+
+    /// Appends `w·R(s, a)` (`a = None`: staying) as terms.
+    fn reward_terms(&mut self, s: usize, a: Option<Move>, w: f64, out: &mut Vec<(usize, f64)>) {
+        let basis = self.space.basis();
+        let d0 = basis.dim();
+        let blocks: [Option<usize>; 2] = match (self.space.kind(), a) {
+            (RewardKind::Directional, Some(m)) => [Some(0), Some(1 + m.index())],
+            _ => [Some(0), None],
+        };
+        for b in blocks.into_iter().flatten() {
+            match basis.kind() {
+                BasisKind::Indicator => out.push((b * d0 + s, w)),
+                BasisKind::Legendre => basis.for_each(s, |k, v| out.push((b * d0 + k, w * v))),
+            }
+        }
+    }
+}
+
 /// Scales to `max |α| = 1`.
 fn scaled(alpha: &[f64]) -> Vec<f64> {
     let top = alpha.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
@@ -508,53 +725,22 @@ fn report(
     }
 }
 
-/// `base + γ·f` (both sorted by index).
-fn with_path(base: &SparseVec, f: &SparseVec, gamma: f64) -> SparseVec {
-    let mut out = SparseVec::default();
-    let (mut i, mut j) = (0, 0);
-    while i < base.idx.len() || j < f.idx.len() {
-        let bi = base.idx.get(i).copied().unwrap_or(u32::MAX);
-        let fj = f.idx.get(j).copied().unwrap_or(u32::MAX);
-        let (k, v) = if bi < fj {
-            i += 1;
-            (bi, base.val[i - 1])
-        } else if fj < bi {
-            j += 1;
-            (fj, gamma * f.val[j - 1])
-        } else {
-            i += 1;
-            j += 1;
-            (bi, base.val[i - 1] + gamma * f.val[j - 1])
-        };
-        if v.abs() > 1e-14 {
-            out.idx.push(k);
-            out.val.push(v);
-        }
-    }
-    out
-}
-
 /// The route conditions: at each route step, every other possible move.
-fn route_conditions(p: &Problem, space: &RewardSpace, tree: &[SparseVec]) -> Vec<Condition> {
+fn route_conditions(p: &Problem) -> Vec<Condition> {
     let mut out = Vec::new();
-    let mut acc = Accumulator::new(space.dim());
-    for t in 0..p.last() {
+    for t in 0..p.steps.len() - 1 {
         let s = p.steps[t];
-        let a_t = p.moves[t];
         for m in Move::ALL {
             let target = p.nbr[s][m.index()];
-            if m == a_t || target == NONE {
-                continue;
+            if m != p.moves[t] && target != NONE {
+                out.push(Condition {
+                    s,
+                    best: p.moves[t],
+                    via: p.steps[t + 1],
+                    alt: m,
+                    target: target as usize,
+                });
             }
-            // [ψ(s_t, a) − ψ(s_t, a_t)] − γ c_{t+1}
-            space.for_each_move(s, m, |k, v| acc.add(k, v));
-            space.for_each_move(s, a_t, |k, v| acc.add(k, -v));
-            acc.add_sparse(&tree[p.steps[t + 1]], -p.gamma);
-            out.push(Condition {
-                cell: usize::MAX,
-                target: target as usize,
-                base: acc.take(),
-            });
         }
     }
     out
@@ -562,39 +748,25 @@ fn route_conditions(p: &Problem, space: &RewardSpace, tree: &[SparseVec]) -> Vec
 
 /// The shaping conditions of off-route cell `s`: its target beats each move that does not
 /// bring it closer (`only`: just that move).
-fn soft_conditions(
-    p: &Problem,
-    space: &RewardSpace,
-    tree: &[SparseVec],
-    s: usize,
-    only: Option<Move>,
-) -> Vec<Condition> {
+fn soft_conditions(p: &Problem, s: usize, only: Option<Move>) -> Vec<Condition> {
     let mut out = Vec::new();
-    let pi = p.tree[s] as usize;
-    let Some(pim) = Move::from_index(pi) else {
+    let (Some(best), Some(via)) = (Move::from_index(p.tree[s] as usize), p.succ(s)) else {
         return out;
     };
-    let next = p.nbr[s][pi];
-    if next == NONE {
-        return out;
-    }
-    let mut acc = Accumulator::new(space.dim());
     for m in Move::ALL {
         let t = p.nbr[s][m.index()];
-        if m == pim || t == NONE || p.targets.dist[t as usize] < p.targets.dist[s] {
+        if m == best || t == NONE || p.targets.dist[t as usize] < p.targets.dist[s] {
             continue;
         }
         if only.is_some_and(|o| o != m) {
             continue;
         }
-        // [ψ(s,a) − ψ(s,π)] − γ M(π(s))
-        space.for_each_move(s, m, |k, v| acc.add(k, v));
-        space.for_each_move(s, pim, |k, v| acc.add(k, -v));
-        acc.add_sparse(&tree[next as usize], -p.gamma);
         out.push(Condition {
-            cell: s,
+            s,
+            best,
+            via,
+            alt: m,
             target: t as usize,
-            base: acc.take(),
         });
     }
     out

@@ -81,25 +81,53 @@ impl Accumulator {
     }
 }
 
-/// Walks a deterministic policy from a cell and sums features; scratch buffers are reused.
+/// The path a deterministic policy drives from a cell: the moves taken, `(cell, move)` with
+/// move ≥ 4 meaning "stay", up to the first repeat; `steps[cycle_start..]` then repeats
+/// forever (for the destination, the single step "stay").
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Path {
+    pub steps: Vec<(u32, u8)>,
+    pub cycle_start: usize,
+}
+
+/// Walks deterministic policies; the scratch buffer is reused.
 pub struct PathWalker {
     /// Step at which a cell was seen on the current walk, `u32::MAX` if not.
     seen_at: Vec<u32>,
-    visited: Vec<(u32, u8)>,
-    pub acc: Accumulator,
 }
 
 impl PathWalker {
-    pub fn new(cells: usize, dim: usize) -> PathWalker {
+    pub fn new(cells: usize) -> PathWalker {
         PathWalker {
             seen_at: vec![u32::MAX; cells],
-            visited: Vec::new(),
-            acc: Accumulator::new(dim),
         }
     }
 
-    /// `F` of the path the policy drives from `start`. `policy[s]` is a move index (0..4) or
+    /// The path the policy drives from `start`. `policy[s]` is a move index (0..4) or
     /// anything else for "stay" (the destination, or a cell without a possible move).
+    pub fn walk(&mut self, nbr: &[[u32; 4]], policy: &[u8], start: usize) -> Path {
+        let mut steps: Vec<(u32, u8)> = Vec::new();
+        let mut u = start;
+        let cycle_start = loop {
+            if self.seen_at[u] != u32::MAX {
+                break self.seen_at[u] as usize;
+            }
+            self.seen_at[u] = steps.len() as u32;
+            let a = policy[u];
+            let next = if a < 4 { nbr[u][a as usize] } else { NONE };
+            steps.push((u as u32, a));
+            if next != NONE {
+                u = next as usize;
+            }
+            // Staying: the cell itself repeats next.
+        };
+        for &(s, _) in &steps {
+            self.seen_at[s as usize] = u32::MAX;
+        }
+        Path { steps, cycle_start }
+    }
+
+    /// `F` of the path the policy drives from `start`.
     pub fn features(
         &mut self,
         space: &RewardSpace,
@@ -107,44 +135,34 @@ impl PathWalker {
         policy: &[u8],
         start: usize,
         gamma: f64,
+        acc: &mut Accumulator,
     ) -> SparseVec {
-        self.visited.clear();
-        let mut u = start;
-        // Walk until a cell repeats (a cycle, possibly the destination's self-loop).
-        let cycle_start = loop {
-            if self.seen_at[u] != u32::MAX {
-                break self.seen_at[u] as usize;
-            }
-            self.seen_at[u] = self.visited.len() as u32;
-            let a = policy[u];
-            let next = if a < 4 { nbr[u][a as usize] } else { NONE };
-            self.visited.push((u as u32, a));
-            if next == NONE {
-                // Staying: the cell itself repeats next.
-                continue;
-            }
-            u = next as usize;
-        };
-        let len = self.visited.len();
-        let cycle_len = len - cycle_start;
-        let cycle_disc = gamma.powi(cycle_len as i32);
-        let tail = 1.0 / (1.0 - cycle_disc);
-        let mut disc = 1.0;
-        for (k, &(s, a)) in self.visited.iter().enumerate() {
-            let w = if k >= cycle_start { disc * tail } else { disc };
-            let s = s as usize;
-            let acc = &mut self.acc;
-            match Move::from_index(a as usize).filter(|_| nbr[s][a as usize] != NONE) {
-                Some(m) => space.for_each_move(s, m, |i, v| acc.add(i, w * v)),
-                None => space.for_each_stay(s, |i, v| acc.add(i, w * v)),
-            }
-            disc *= gamma;
-        }
-        for &(s, _) in &self.visited {
-            self.seen_at[s as usize] = u32::MAX;
-        }
-        self.acc.take()
+        let path = self.walk(nbr, policy, start);
+        path_features(space, nbr, &path, gamma, acc)
     }
+}
+
+/// `F(path) = Σ_k γ^k ψ(s_k, a_k)`, the repeating part summed in closed form.
+pub fn path_features(
+    space: &RewardSpace,
+    nbr: &[[u32; 4]],
+    path: &Path,
+    gamma: f64,
+    acc: &mut Accumulator,
+) -> SparseVec {
+    let cycle_len = path.steps.len() - path.cycle_start;
+    let tail = 1.0 / (1.0 - gamma.powi(cycle_len as i32));
+    let mut disc = 1.0;
+    for (k, &(s, a)) in path.steps.iter().enumerate() {
+        let w = if k >= path.cycle_start { disc * tail } else { disc };
+        let s = s as usize;
+        match Move::from_index(a as usize).filter(|_| nbr[s][a as usize] != NONE) {
+            Some(m) => space.for_each_move(s, m, |i, v| acc.add(i, w * v)),
+            None => space.for_each_stay(s, |i, v| acc.add(i, w * v)),
+        }
+        disc *= gamma;
+    }
+    acc.take()
 }
 
 #[cfg(test)]
@@ -164,9 +182,10 @@ mod tests {
         let goal = crate::grid::Cell::new(4, 3);
         let p = crate::planner::Planner::new(g, table, 0.85, goal);
         let nbr = g.neighbour_table();
-        let mut w = PathWalker::new(g.len(), space.dim());
+        let mut w = PathWalker::new(g.len());
+        let mut acc = Accumulator::new(space.dim());
         for s in 0..g.len() {
-            let f = w.features(&space, &nbr, p.policy(), s, 0.85);
+            let f = w.features(&space, &nbr, p.policy(), s, 0.85, &mut acc);
             let v = f.dot(&coeffs);
             assert!((v - p.values()[s]).abs() < 1e-9, "cell {s}: {v} vs {}", p.values()[s]);
         }
@@ -179,8 +198,8 @@ mod tests {
         let nbr = g.neighbour_table();
         // 0 → 1 → 0 → ...: F = (1/(1−γ²), γ/(1−γ²)).
         let policy = [Move::East as u8, Move::West as u8];
-        let mut w = PathWalker::new(2, 2);
-        let f = w.features(&space, &nbr, &policy, 0, 0.5);
+        let mut w = PathWalker::new(2);
+        let f = w.features(&space, &nbr, &policy, 0, 0.5, &mut Accumulator::new(2));
         assert_eq!(f.idx, vec![0, 1]);
         assert!((f.val[0] - 1.0 / 0.75).abs() < 1e-12 && (f.val[1] - 0.5 / 0.75).abs() < 1e-12);
     }

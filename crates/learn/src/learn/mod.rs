@@ -291,7 +291,8 @@ pub fn learn(
                 }
                 let space = space_for(order);
                 tried.extend(order);
-                let r = learner.run(&space, order, progress)?;
+                let known = lowest.is_some() && opts.basis == BasisKind::Legendre;
+                let r = learner.run(&space, order, known, progress)?;
                 rounds += r.rounds;
                 if !r.reproduces {
                     if lowest.is_none() {

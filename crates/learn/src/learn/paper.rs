@@ -19,7 +19,7 @@
 //! and with the indicator basis often does not converge at all.
 
 use super::exact::LpWork;
-use super::features::{PathWalker, SparseVec};
+use super::features::{Accumulator, PathWalker, SparseVec};
 use super::{LearnError, LearnOptions, Outcome, Progress, Stage, Timer};
 use crate::grid::{Grid, NONE};
 use crate::lp::{Lp, LpStatus};
@@ -67,8 +67,9 @@ pub(crate) fn learn(
         tried.extend(order);
         let space = space_for(order);
         let d = space.dim();
-        let mut walker = PathWalker::new(n, d);
-        let f_expert = walker.features(&space, &nbr, &expert, start, gamma);
+        let mut walker = PathWalker::new(n);
+        let mut acc = Accumulator::new(d);
+        let f_expert = walker.features(&space, &nbr, &expert, start, gamma, &mut acc);
         // Step 3: the seeded random first policy.
         let mut rng = SplitMix64::new(opts.seed);
         let random: Vec<u8> = (0..n)
@@ -80,7 +81,7 @@ pub(crate) fn learn(
                 moves.get(rng.below(moves.len() as u64) as usize).copied().unwrap_or(STAY)
             })
             .collect();
-        let first = walker.features(&space, &nbr, &random, start, gamma);
+        let first = walker.features(&space, &nbr, &random, start, gamma, &mut acc);
         let mut diffs = vec![difference(&f_expert, &first, d)];
         let mut alpha = vec![0.0; d];
         let mut found = false;
@@ -101,7 +102,7 @@ pub(crate) fn learn(
                 found = true;
                 break;
             }
-            let f = walker.features(&space, &nbr, planner.policy(), start, gamma);
+            let f = walker.features(&space, &nbr, planner.policy(), start, gamma, &mut acc);
             diffs.push(difference(&f_expert, &f, d));
         }
         last = Some((order, space, alpha));
@@ -127,7 +128,7 @@ pub(crate) fn learn(
 
 /// `Δ = V̂^E − V̂^π` per basis function.
 fn difference(expert: &SparseVec, other: &SparseVec, d: usize) -> SparseVec {
-    let mut acc = super::features::Accumulator::new(d);
+    let mut acc = Accumulator::new(d);
     acc.add_sparse(expert, 1.0);
     acc.add_sparse(other, -1.0);
     acc.take()
