@@ -12,6 +12,27 @@ use clarabel::solver::{
 };
 use std::fmt;
 
+/// Settings profiles tried in turn.
+const PROFILES: usize = 3;
+
+fn profile(attempt: usize) -> Result<clarabel::solver::DefaultSettings<f64>, LpError> {
+    let mut b = DefaultSettingsBuilder::default();
+    b.verbose(false).max_iter(400);
+    match attempt {
+        0 => {}
+        1 => {
+            b.max_step_fraction(0.9)
+                .static_regularization_constant(1e-7)
+                .tol_ktratio(1e-5);
+        }
+        _ => {
+            b.equilibrate_enable(false).max_step_fraction(0.85);
+        }
+    }
+    b.build()
+        .map_err(|e| LpError::Solver(format!("settings: {e:?}")))
+}
+
 /// Sparse rows, stored back to back.
 #[derive(Clone, Debug, Default)]
 struct Rows {
@@ -255,23 +276,33 @@ impl Lp {
         if self.le.len() > 0 {
             cones.push(NonnegativeConeT(self.le.len()));
         }
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(400)
-            .build()
-            .map_err(|e| LpError::Solver(format!("settings: {e:?}")))?;
-        let cost = self.cost.clone();
-        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
-            let mut solver = DefaultSolver::new(&p, &cost, &a, &b, &cones, settings)
-                .map_err(|e| LpError::Solver(e.to_string()))?;
-            solver.solve();
-            Ok::<_, LpError>(solver)
-        }));
-        let solver = match result {
-            Ok(r) => r?,
-            Err(_) => return Err(LpError::Solver("the solver panicked".into())),
-        };
-        let sol = &solver.solution;
+        // Clarabel's defaults first; if it stalls or hits numerical trouble (it happens on
+        // badly scaled learning programs), again with more conservative steps and stronger
+        // regularisation, then without equilibration.
+        let mut last_err = None;
+        for attempt in 0..PROFILES {
+            let settings = profile(attempt)?;
+            let cost = self.cost.clone();
+            let (p, a, b, cones) = (&p, &a, &b, &cones);
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
+                let mut solver = DefaultSolver::new(p, &cost, a, b, cones, settings)
+                    .map_err(|e| LpError::Solver(e.to_string()))?;
+                solver.solve();
+                Ok::<_, LpError>(solver)
+            }));
+            let solver = match result {
+                Ok(r) => r?,
+                Err(_) => return Err(LpError::Solver("the solver panicked".into())),
+            };
+            match self.answer(&solver.solution) {
+                Ok(s) => return Ok(s),
+                Err(e) => last_err = Some(e),
+            }
+        }
+        Err(last_err.unwrap_or_else(|| LpError::Solver("no attempt".into())))
+    }
+
+    fn answer(&self, sol: &clarabel::solver::DefaultSolution<f64>) -> Result<LpSolution, LpError> {
         let status = match sol.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => LpStatus::Optimal,
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {

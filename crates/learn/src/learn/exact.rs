@@ -58,7 +58,7 @@ pub const REALISABLE: f64 = 1e-6;
 const MAX_ROUNDS: u32 = 40;
 
 /// Shaping LPs per order at most.
-const SHAPE_ROUNDS: u32 = 3;
+const SHAPE_ROUNDS: u32 = 5;
 
 /// Off-route cells up to which all of them get shaping rows from the start; beyond, the cells
 /// near the route and a sparse lattice, then the cells that misbehave.
@@ -75,6 +75,12 @@ const VIOLATION: f64 = 1e-3;
 /// times over). A box much larger than needed leaves the interior-point method badly
 /// conditioned.
 const SHAPE_BOX: f64 = 10.0;
+
+/// Weight of a scenario's detour slack against a cell's shaping slack.
+const DETOUR_WEIGHT: f64 = 25.0;
+
+/// Scenarios checked at most (blocked steps; beyond, corners and evenly spaced steps).
+const MAX_SCENARIOS: usize = 48;
 
 /// Extra weight on the shaping rows of a cell that never reaches the destination.
 const IMPROPER_WEIGHT: f64 = 10.0;
@@ -139,6 +145,21 @@ impl<'a> Problem<'a> {
         }
     }
 
+    /// Whether the target policy's path from `s` runs through cell `via`.
+    fn tree_passes(&self, s: usize, via: usize) -> bool {
+        let mut u = s;
+        for _ in 0..self.grid.len() {
+            if u == via {
+                return true;
+            }
+            match self.succ(u) {
+                Some(t) if u != self.goal => u = t,
+                _ => return false,
+            }
+        }
+        false
+    }
+
     fn succ(&self, s: usize) -> Option<usize> {
         let a = self.tree[s] as usize;
         let t = *self.nbr[s].get(a)?;
@@ -199,15 +220,23 @@ struct Behaviour {
     improper: Vec<usize>,
     /// Off-route cells whose move does not bring them closer to the route, with that move.
     astray: Vec<(usize, Move)>,
+    /// Scenarios whose blocked plan leaves the virtual route: `(scenario, position, move)`,
+    /// and how many of those never reach the destination.
+    deviations: Vec<(usize, usize, Move)>,
+    stuck: usize,
 }
 
 impl Behaviour {
-    fn key(&self) -> (usize, usize) {
-        (self.improper.len(), self.astray.len())
+    fn key(&self) -> (usize, usize, usize) {
+        (
+            self.improper.len(),
+            self.stuck,
+            self.astray.len() + self.deviations.len(),
+        )
     }
 
     fn ideal(&self) -> bool {
-        self.key() == (0, 0)
+        self.key() == (0, 0, 0)
     }
 }
 
@@ -235,7 +264,33 @@ enum Solved {
 struct Row {
     cond: Condition,
     path: Option<SparseVec>,
-    soft: bool,
+    kind: RowKind,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum RowKind {
+    /// A route condition.
+    Hard,
+    /// A shaping condition of an off-route cell (slack per cell).
+    Soft,
+    /// A detour condition of scenario `scn`, the "best" move leading to position `pos` of its
+    /// virtual route (slack per scenario).
+    Detour { scn: usize, pos: usize },
+    /// Scenario `scn` at position `pos`: going back to position `pos − 1` (valued by the
+    /// virtual route from there, so the step back and forth) loses to going on.
+    DetourBack { scn: usize, pos: usize },
+}
+
+/// A blocked route step and the way round it that keeps the most of the route, as a virtual
+/// route from the start to the destination.
+struct Scenario {
+    blocked: usize,
+    /// Cell indices of the virtual route.
+    cells: Vec<usize>,
+    /// Position in `cells` of the route step where it rejoins (from there it is the route).
+    rejoin: usize,
+    /// Cells off the route before the rejoin.
+    detour_len: usize,
 }
 
 pub(crate) struct Learner<'p, 'a> {
@@ -250,6 +305,10 @@ pub(crate) struct Learner<'p, 'a> {
     soft_paths: HashMap<(usize, Move), Vec<Path>>,
     /// The largest margin of the last order that reproduced (at `|α| ≤ 1`).
     last_margin: f64,
+    /// Blocked-step scenarios checked for detours.
+    scenarios: Vec<Scenario>,
+    /// Paths found to beat a virtual route: `(scenario, position of the cell, move, path)`.
+    detour_paths: Vec<(usize, usize, Move, Path)>,
 }
 
 impl<'p, 'a> Learner<'p, 'a> {
@@ -266,6 +325,8 @@ impl<'p, 'a> Learner<'p, 'a> {
             route_paths: Vec::new(),
             soft_paths: HashMap::new(),
             last_margin: REALISABLE,
+            scenarios: scenarios(problem),
+            detour_paths: Vec::new(),
         }
     }
 
@@ -290,13 +351,13 @@ impl<'p, 'a> Learner<'p, 'a> {
             rows.push(Row {
                 cond: *c,
                 path: None,
-                soft: false,
+                kind: RowKind::Hard,
             });
             for path in paths {
                 rows.push(Row {
                     cond: *c,
                     path: Some(path_features(space, &p.nbr, path, p.gamma, &mut acc)),
-                    soft: false,
+                    kind: RowKind::Hard,
                 });
             }
         }
@@ -352,18 +413,27 @@ impl<'p, 'a> Learner<'p, 'a> {
                 rows.push(Row {
                     cond: c,
                     path: None,
-                    soft: true,
+                    kind: RowKind::Soft,
                 });
                 for path in self.soft_paths.get(&(s, c.alt)).into_iter().flatten() {
                     rows.push(Row {
                         cond: c,
                         path: Some(path_features(space, &p.nbr, path, p.gamma, &mut acc)),
-                        soft: true,
+                        kind: RowKind::Soft,
                     });
                 }
             }
         }
+        for scn in 0..self.scenarios.len() {
+            rows.extend(self.scenario_rows(scn));
+        }
+        let pooled: Vec<(usize, usize, Move, Path)> = self.detour_paths.clone();
+        for (scn, pos, m, path) in &pooled {
+            let row = self.detour_row(space, *scn, *pos, *m, path, &mut acc);
+            rows.extend(row);
+        }
         let mut shape_rounds = 0;
+        let mut stale = 0;
         let mut shaped = false;
         while shape_rounds < SHAPE_ROUNDS
             && rounds < MAX_ROUNDS
@@ -384,14 +454,19 @@ impl<'p, 'a> Learner<'p, 'a> {
             if !self.reproduces() {
                 break;
             }
+
             shape_rounds += 1;
             let behaviour = self.behaviour();
+
             let improved = best.as_ref().is_none_or(|b| behaviour.key() < b.1.key());
             if improved {
                 best = Some((alpha, behaviour.clone()));
                 shaped = true;
+                stale = 0;
+            } else {
+                stale += 1;
             }
-            if behaviour.ideal() || !improved {
+            if behaviour.ideal() || stale >= 2 {
                 break;
             }
             // Where a cell goes astray, its soft row for that move also gets the path the cell
@@ -409,19 +484,29 @@ impl<'p, 'a> Learner<'p, 'a> {
                 if !pool.contains(&path) {
                     pool.push(path);
                 }
-                if !rows.iter().any(|r| r.soft && r.cond.s == s) {
+                if !rows.iter().any(|r| r.kind == RowKind::Soft && r.cond.s == s) {
                     // A cell outside the initial set (large grids): its target row too.
                     rows.push(Row {
                         cond: c,
                         path: None,
-                        soft: true,
+                        kind: RowKind::Soft,
                     });
                 }
                 rows.push(Row {
                     cond: c,
                     path: Some(f),
-                    soft: true,
+                    kind: RowKind::Soft,
                 });
+            }
+            // Where a blocked plan leaves its virtual route, the move it takes must lose to
+            // the virtual route, valued by the path it actually drives round the block.
+            for &(scn, pos, m) in &behaviour.deviations {
+                let Some(path) = self.detour_path_taken(scn, pos, m) else {
+                    continue;
+                };
+                let row = self.detour_row(space, scn, pos, m, &path, &mut acc);
+                self.detour_paths.push((scn, pos, m, path));
+                rows.extend(row);
             }
         }
         report(progress, Stage::Verifying, order, rounds)?;
@@ -453,8 +538,9 @@ impl<'p, 'a> Learner<'p, 'a> {
         let mut b = Builder::new(p, space, mode);
         let mut xi_of: HashMap<usize, usize> = HashMap::new();
         let mut terms: Vec<(usize, f64)> = Vec::new();
+        let mut xi_scn: HashMap<usize, usize> = HashMap::new();
         for row in rows {
-            if row.soft && mode == Mode::Margin {
+            if row.kind != RowKind::Hard && mode == Mode::Margin {
                 continue;
             }
             let c = &row.cond;
@@ -463,21 +549,41 @@ impl<'p, 'a> Learner<'p, 'a> {
                 b.reward_terms(c.s, Some(c.alt), 1.0, &mut terms);
                 b.reward_terms(c.s, Some(c.best), -1.0, &mut terms);
             }
-            match &row.path {
-                None => {
+            match (&row.path, row.kind) {
+                (_, RowKind::DetourBack { scn, pos }) => {
+                    let v = b.scenario_value(&self.scenarios, scn, pos - 1);
+                    terms.push((v, p.gamma));
+                }
+                (None, _) => {
                     let v = b.value(c.target);
                     terms.push((v, p.gamma));
                 }
-                Some(f) => terms.extend(f.terms().map(|(k, v)| (k, p.gamma * v))),
+                (Some(f), _) => terms.extend(f.terms().map(|(k, v)| (k, p.gamma * v))),
             }
-            let via = b.value(c.via);
+            let via = match row.kind {
+                RowKind::Detour { scn, pos } => b.scenario_value(&self.scenarios, scn, pos),
+                RowKind::DetourBack { scn, pos } => {
+                    b.scenario_value(&self.scenarios, scn, pos + 1)
+                }
+                _ => b.value(c.via),
+            };
             terms.push((via, -p.gamma));
-            if row.soft {
-                let xi = *xi_of.entry(c.s).or_insert_with(|| {
+            let xi = match row.kind {
+                RowKind::Hard => None,
+                RowKind::Soft => Some(*xi_of.entry(c.s).or_insert_with(|| {
                     let v = b.lp.var(weight[c.s]);
                     b.lp.bound(v, 0.0, f64::INFINITY);
                     v
-                });
+                })),
+                RowKind::Detour { scn, .. } | RowKind::DetourBack { scn, .. } => {
+                    Some(*xi_scn.entry(scn).or_insert_with(|| {
+                        let v = b.lp.var(DETOUR_WEIGHT);
+                        b.lp.bound(v, 0.0, f64::INFINITY);
+                        v
+                    }))
+                }
+            };
+            if let Some(xi) = xi {
                 terms.push((xi, -1.0));
             }
             match b.margin {
@@ -546,13 +652,111 @@ impl<'p, 'a> Learner<'p, 'a> {
             rows.push(Row {
                 cond: c,
                 path: Some(path_features(space, &p.nbr, &path, p.gamma, acc)),
-                soft: false,
+                kind: RowKind::Hard,
             });
             if !self.route_paths[i].contains(&path) {
                 self.route_paths[i].push(path);
             }
         }
         violated.len()
+    }
+
+    /// The rows that keep scenario `scn`'s robot going round the block: at the cells from just
+    /// before it leaves the route to where it rejoins, going on beats stepping back (and
+    /// forth) and beats the other moves, those valued by their target paths where these do
+    /// not run into the blocked cell.
+    fn scenario_rows(&self, scn: usize) -> Vec<Row> {
+        let p = self.problem;
+        let sc = &self.scenarios[scn];
+        let mut out = Vec::new();
+        let leave = sc.rejoin.saturating_sub(1 + sc.detour_len);
+        for pos in leave.saturating_sub(1).max(1)..sc.rejoin {
+            let (x, next, back) = (sc.cells[pos], sc.cells[pos + 1], sc.cells[pos - 1]);
+            let (Some(cx), Some(cn)) = (p.grid.cell(x), p.grid.cell(next)) else {
+                continue;
+            };
+            let Some(best) = cx.move_to(cn) else { continue };
+            for m in Move::ALL {
+                let t = p.nbr[x][m.index()];
+                if m == best || t == NONE || t as usize == sc.blocked {
+                    continue;
+                }
+                let t = t as usize;
+                let cond = Condition {
+                    s: x,
+                    best,
+                    via: next,
+                    alt: m,
+                    target: t,
+                };
+                if t == back {
+                    out.push(Row {
+                        cond,
+                        path: None,
+                        kind: RowKind::DetourBack { scn, pos },
+                    });
+                } else if !p.tree_passes(t, sc.blocked) {
+                    out.push(Row {
+                        cond,
+                        path: None,
+                        kind: RowKind::Detour { scn, pos: pos + 1 },
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The path the plan with scenario `scn` blocked drives after taking move `m` at position
+    /// `pos` of the virtual route.
+    fn detour_path_taken(&mut self, scn: usize, pos: usize, m: Move) -> Option<Path> {
+        let p = self.problem;
+        let sc = &self.scenarios[scn];
+        let x = *sc.cells.get(pos).or_else(|| p.steps.last())?;
+        let y = p.nbr[x][m.index()];
+        if y == NONE {
+            return None;
+        }
+        let blocked = p.grid.cell(sc.blocked)?;
+        self.planner.replan(p.route.start(), &[blocked]).ok()?;
+        let path = self.walker.walk(&p.nbr, self.planner.policy(), y as usize);
+        let _ = self.planner.replan(p.route.start(), &[]);
+        Some(path)
+    }
+
+    /// The soft row "at position `pos` of scenario `scn`, the virtual route beats move `m`
+    /// followed by `path`".
+    fn detour_row(
+        &self,
+        space: &RewardSpace,
+        scn: usize,
+        pos: usize,
+        m: Move,
+        path: &Path,
+        acc: &mut Accumulator,
+    ) -> Option<Row> {
+        let p = self.problem;
+        let sc = &self.scenarios[scn];
+        if pos + 1 >= sc.cells.len() {
+            return None;
+        }
+        let (x, next) = (sc.cells[pos], sc.cells[pos + 1]);
+        let best = p.grid.cell(x)?.move_to(p.grid.cell(next)?)?;
+        let target = p.nbr[x][m.index()];
+        if target == NONE || m == best {
+            return None;
+        }
+        Some(Row {
+            cond: Condition {
+                s: x,
+                best,
+                via: next,
+                alt: m,
+                target: target as usize,
+            },
+            path: Some(path_features(space, &p.nbr, path, p.gamma, acc)),
+            kind: RowKind::Detour { scn, pos: pos + 1 },
+        })
     }
 
     /// Whether the planner's current solution drives the route with a strict margin.
@@ -574,6 +778,8 @@ impl<'p, 'a> Learner<'p, 'a> {
         let mut b = Behaviour {
             improper: Vec::new(),
             astray: Vec::new(),
+            deviations: Vec::new(),
+            stuck: 0,
         };
         for s in 0..p.grid.len() {
             let d = p.targets.dist[s];
@@ -590,6 +796,38 @@ impl<'p, 'a> Learner<'p, 'a> {
                 }
             }
         }
+        // Each scenario: block its step and see where the plan leaves the virtual route.
+        for (i, sc) in self.scenarios.iter().enumerate() {
+            let Some(blocked) = p.grid.cell(sc.blocked) else {
+                continue;
+            };
+            let Ok(plan) = self.planner.replan(p.route.start(), &[blocked]) else {
+                continue;
+            };
+            let after = p.route.step_of_index(sc.cells[sc.rejoin]).map_or(p.steps.len(), |j| j + 1);
+            let full = sc.cells.iter().chain(&p.steps[after..]).copied();
+            let mut deviation = None;
+            for (pos, (want, got)) in full.zip(plan.path.iter()).enumerate() {
+                if Some(want) != p.grid.index(*got) {
+                    // `pos ≥ 1`: both start at the route's start.
+                    deviation = plan.path[pos - 1].move_to(*got).map(|m| (pos - 1, m));
+                    break;
+                }
+            }
+            let (reached, last) = (plan.reached_goal, plan.path.len() - 1);
+            let last_cell = plan.path[last];
+            if deviation.is_none() && !reached {
+                // It followed the virtual route and then turned back onto itself.
+                deviation = self.planner.next_move(last_cell).map(|m| (last, m));
+            }
+            if let Some((pos, m)) = deviation {
+                b.deviations.push((i, pos, m));
+            }
+            if !reached {
+                b.stuck += 1;
+            }
+        }
+        let _ = self.planner.replan(p.route.start(), &[]);
         b
     }
 }
@@ -603,6 +841,8 @@ struct Builder<'b, 'a> {
     space: &'b RewardSpace,
     /// Value variable per cell index (`usize::MAX`: none yet).
     value: Vec<usize>,
+    /// Virtual-route values per `(scenario, position)`.
+    scn_value: HashMap<(usize, usize), usize>,
     chain: Vec<usize>,
 }
 
@@ -638,6 +878,7 @@ impl<'b, 'a> Builder<'b, 'a> {
             p,
             space,
             value: vec![usize::MAX; p.grid.len()],
+            scn_value: HashMap::new(),
             chain: Vec::new(),
         }
     }
@@ -680,6 +921,39 @@ impl<'b, 'a> Builder<'b, 'a> {
         }
         self.chain = chain;
         self.value[s]
+    }
+
+    /// The value of scenario `scn`'s virtual route from position `pos`: chain variables
+    /// `V(pos) = R(x_pos, move) + γ V(pos + 1)` up to the rejoin, where it is the route's
+    /// own value.
+    fn scenario_value(&mut self, scenarios: &[Scenario], scn: usize, pos: usize) -> usize {
+        let sc = &scenarios[scn];
+        if pos >= sc.rejoin {
+            return self.value(sc.cells[pos.min(sc.cells.len() - 1)]);
+        }
+        if let Some(&v) = self.scn_value.get(&(scn, pos)) {
+            return v;
+        }
+        // Create from the rejoin backwards to `pos`.
+        let mut next = self.value(sc.cells[sc.rejoin]);
+        let mut terms = Vec::new();
+        for q in (pos..sc.rejoin).rev() {
+            if let Some(&v) = self.scn_value.get(&(scn, q)) {
+                next = v;
+                continue;
+            }
+            let (x, y) = (sc.cells[q], sc.cells[q + 1]);
+            let m = self.p.grid.cell(x).zip(self.p.grid.cell(y)).and_then(|(a, b)| a.move_to(b));
+            let v = self.lp.var(0.0);
+            terms.clear();
+            terms.push((v, 1.0));
+            self.reward_terms(x, m, -1.0, &mut terms);
+            terms.push((next, -self.p.gamma));
+            self.lp.eq(terms.iter().copied(), 0.0);
+            self.scn_value.insert((scn, q), v);
+            next = v;
+        }
+        next
     }
 
     /// Appends `w·R(s, a)` (`a = None`: staying) as terms.
@@ -767,6 +1041,41 @@ fn soft_conditions(p: &Problem, s: usize, only: Option<Move>) -> Vec<Condition> 
             via,
             alt: m,
             target: t as usize,
+        });
+    }
+    out
+}
+
+/// The blocked-step scenarios: every step strictly between start and destination that can be
+/// gone round (on long routes the corners and evenly spaced steps, at most `MAX_SCENARIOS`).
+fn scenarios(p: &Problem) -> Vec<Scenario> {
+    let last = p.steps.len() - 1;
+    let mut ks: Vec<usize> = (1..last).collect();
+    if ks.len() > MAX_SCENARIOS {
+        let corners: Vec<usize> = (1..last).filter(|&k| p.moves[k - 1] != p.moves[k]).collect();
+        let stride = ks.len().div_ceil(MAX_SCENARIOS / 2);
+        ks = corners
+            .into_iter()
+            .take(MAX_SCENARIOS / 2)
+            .chain((1..last).step_by(stride))
+            .collect();
+        ks.sort_unstable();
+        ks.dedup();
+    }
+    let mut out = Vec::new();
+    for k in ks {
+        let Some(d) = super::detour::detour_path(p.grid, p.route, k) else {
+            continue;
+        };
+        let mut cells: Vec<usize> = p.steps[..=d.leave].to_vec();
+        cells.extend(d.cells.iter().filter_map(|c| p.grid.index(*c)));
+        let rejoin = cells.len();
+        cells.push(p.steps[d.rejoin]);
+        out.push(Scenario {
+            blocked: p.steps[k],
+            cells,
+            rejoin,
+            detour_len: d.cells.len(),
         });
     }
     out

@@ -11,6 +11,7 @@
 //! is `Send`-friendly (no shared state; run it on a worker thread) and reports progress through
 //! a callback that may cancel.
 
+pub mod detour;
 pub mod exact;
 pub mod features;
 pub mod paper;
