@@ -291,8 +291,9 @@ impl Model {
         parse(text, None)
     }
 
-    /// Writes the model atomically to `path`.
+    /// Writes the model atomically to `path` (refusing a model that does not validate).
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
+        self.validate().map_err(|e| with_path(e, &Some(path.to_path_buf())))?;
         write_atomic(path, self.to_json().as_bytes()).map_err(|source| ModelError::Io {
             path: path.to_path_buf(),
             source,
