@@ -7,6 +7,7 @@
 pub mod basis;
 pub mod clean;
 pub mod demo;
+pub mod fig5;
 pub mod grid;
 pub mod learn;
 pub mod lp;
@@ -14,5 +15,6 @@ pub mod model;
 pub mod planner;
 pub mod reward;
 pub mod rng;
+pub mod svg;
 pub mod route;
 pub mod synth;

@@ -17,7 +17,13 @@ const PROFILES: usize = 3;
 
 fn profile(attempt: usize) -> Result<clarabel::solver::DefaultSettings<f64>, LpError> {
     let mut b = DefaultSettingsBuilder::default();
-    b.verbose(false).max_iter(400);
+    // 1e-7 rather than clarabel's 1e-8: the learner verifies every answer by planning and
+    // works with margins of order 1, and the last digit costs two or three iterations.
+    b.verbose(false)
+        .max_iter(400)
+        .tol_gap_abs(1e-7)
+        .tol_gap_rel(1e-7)
+        .tol_feas(1e-7);
     match attempt {
         0 => {}
         1 => {

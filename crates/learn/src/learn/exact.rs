@@ -60,6 +60,9 @@ const MAX_ROUNDS: u32 = 40;
 /// Shaping LPs per order at most.
 const SHAPE_ROUNDS: u32 = 5;
 
+/// Shaping LPs per order at most, counting those that only add route cuts.
+const MAX_SHAPE_SOLVES: u32 = 7;
+
 /// Off-route cells up to which all of them get shaping rows from the start; beyond, the cells
 /// near the route and a sparse lattice, then the cells that misbehave.
 const SHAPE_ALL_BELOW: usize = 400;
@@ -80,7 +83,7 @@ const SHAPE_BOX: f64 = 10.0;
 const DETOUR_WEIGHT: f64 = 25.0;
 
 /// Scenarios checked at most (blocked steps; beyond, corners and evenly spaced steps).
-const MAX_SCENARIOS: usize = 48;
+const MAX_SCENARIOS: usize = 24;
 
 /// Extra weight on the shaping rows of a cell that never reaches the destination.
 const IMPROPER_WEIGHT: f64 = 10.0;
@@ -435,11 +438,14 @@ impl<'p, 'a> Learner<'p, 'a> {
         let mut shape_rounds = 0;
         let mut stale = 0;
         let mut shaped = false;
+        let mut shape_solves = 0;
         while shape_rounds < SHAPE_ROUNDS
+            && shape_solves < MAX_SHAPE_SOLVES
             && rounds < MAX_ROUNDS
             && best.as_ref().is_none_or(|b| !b.1.ideal())
         {
             rounds += 1;
+            shape_solves += 1;
             report(progress, Stage::Shaping, order, rounds)?;
             let Solved::Point { alpha, .. } = self.solve(space, &rows, &weight, Mode::Shape(limit))? else {
                 break;
@@ -843,6 +849,8 @@ struct Builder<'b, 'a> {
     value: Vec<usize>,
     /// Virtual-route values per `(scenario, position)`.
     scn_value: HashMap<(usize, usize), usize>,
+    /// Factored Legendre rewards `U_{block,i,row}`.
+    u: HashMap<(usize, usize, usize), usize>,
     chain: Vec<usize>,
 }
 
@@ -879,6 +887,7 @@ impl<'b, 'a> Builder<'b, 'a> {
             space,
             value: vec![usize::MAX; p.grid.len()],
             scn_value: HashMap::new(),
+            u: HashMap::new(),
             chain: Vec::new(),
         }
     }
@@ -964,12 +973,44 @@ impl<'b, 'a> Builder<'b, 'a> {
             (RewardKind::Directional, Some(m)) => [Some(0), Some(1 + m.index())],
             _ => [Some(0), None],
         };
+        let (dx, dy) = basis.degrees();
+        let nx = basis.nx() as usize;
         for b in blocks.into_iter().flatten() {
             match basis.kind() {
                 BasisKind::Indicator => out.push((b * d0 + s, w)),
-                BasisKind::Legendre => basis.for_each(s, |k, v| out.push((b * d0 + k, w * v))),
+                // Few rows of the degree in y: the dense form is as small as the factored one.
+                BasisKind::Legendre if dy <= 2 || dx <= 2 => {
+                    basis.for_each(s, |k, v| out.push((b * d0 + k, w * v)))
+                }
+                BasisKind::Legendre => {
+                    // Σ_i P_i(x̃)·U_{b,i,row}: dx terms instead of dx·dy.
+                    let (col, row) = (s % nx, s / nx);
+                    for i in 0..dx {
+                        let pi = basis.px(col)[i];
+                        let u = self.u_var(b, i, row);
+                        out.push((u, w * pi));
+                    }
+                }
             }
         }
+    }
+
+    /// `U_{b,i,row} = Σ_j α_{b·d0 + i·dy + j}·P_j(ỹ_row)`, created on first use.
+    fn u_var(&mut self, b: usize, i: usize, row: usize) -> usize {
+        if let Some(&v) = self.u.get(&(b, i, row)) {
+            return v;
+        }
+        let basis = self.space.basis();
+        let (d0, dy) = (basis.dim(), basis.degrees().1);
+        let v = self.lp.var(0.0);
+        let py = basis.py(row).to_vec();
+        self.lp.eq(
+            std::iter::once((v, 1.0))
+                .chain(py.iter().enumerate().map(|(j, pj)| (b * d0 + i * dy + j, -pj))),
+            0.0,
+        );
+        self.u.insert((b, i, row), v);
+        v
     }
 }
 

@@ -31,6 +31,9 @@ use std::ops::ControlFlow;
 
 const STAY: u8 = 4;
 
+/// Size of the seeded objective tie-break, relative to the penalty objective's unit.
+const TIE_BREAK: f64 = 1e-6;
+
 pub(crate) fn learn(
     grid: &Grid,
     route: &Route,
@@ -83,6 +86,11 @@ pub(crate) fn learn(
             .collect();
         let first = walker.features(&space, &nbr, &random, start, gamma, &mut acc);
         let mut diffs = vec![difference(&f_expert, &first, d)];
+        // The LP has many optimal α; which one a solver returns changes the next policy. A
+        // simplex solver returns a vertex, an interior-point one the centre of the optimal
+        // face. A tiny seeded tie-break on the objective makes the optimum a unique vertex,
+        // as the paper's (and most) LP-IRL implementations get — see the module docs.
+        let tie: Vec<f64> = (0..d).map(|_| TIE_BREAK * (2.0 * rng.unit() - 1.0)).collect();
         let mut alpha = vec![0.0; d];
         let mut found = false;
         for _ in 0..opts.max_iterations {
@@ -95,7 +103,7 @@ pub(crate) fn learn(
                 ControlFlow::Continue(()) => {}
                 ControlFlow::Break(()) => return Err(LearnError::Cancelled),
             }
-            alpha = solve_penalty_lp(&diffs, d, timer, &mut work)?;
+            alpha = solve_penalty_lp(&diffs, d, &tie, timer, &mut work)?;
             planner.set_rewards(space.table(&alpha));
             let plan = planner.route_from(route.start());
             if plan.is_some_and(|p| p.reached_goal && p.path == route.cells()) {
@@ -138,11 +146,15 @@ fn difference(expert: &SparseVec, other: &SparseVec, d: usize) -> SparseVec {
 fn solve_penalty_lp(
     diffs: &[SparseVec],
     d: usize,
+    tie: &[f64],
     timer: Timer,
     work: &mut LpWork,
 ) -> Result<Vec<f64>, LearnError> {
     let mut lp = Lp::new();
     lp.vars(d, 0.0);
+    for (k, t) in tie.iter().enumerate() {
+        lp.set_cost(k, *t);
+    }
     let z0 = lp.vars(diffs.len(), -1.0);
     for (j, delta) in diffs.iter().enumerate() {
         for w in [1.0, 2.0] {

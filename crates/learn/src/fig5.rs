@@ -1,0 +1,219 @@
+//! The paper's timing figure (Fig. 5): number of states against total learning time,
+//! iterations and optimiser time, for both bases and both methods, on a route with many turns.
+//!
+//! Each configuration learns the same route — a staircase from the south-west corner with a
+//! turn every `step` cells, "the path with the maximum number of permissible turns" — on
+//! square grids of growing size; the time of a configuration is the median over the repeats.
+
+use crate::basis::BasisKind;
+use crate::grid::Grid;
+use crate::learn::{learn, Clock, LearnError, LearnOptions, Method, OrderChoice, RewardChoice};
+use crate::route::Route;
+use crate::svg::{self, Series};
+use crate::synth;
+use serde::Serialize;
+use std::fmt::Write;
+use std::ops::ControlFlow;
+
+/// What to measure.
+#[derive(Clone, Debug)]
+pub struct Fig5Options {
+    /// Grid sides (square grids).
+    pub sizes: Vec<u32>,
+    pub methods: Vec<Method>,
+    pub bases: Vec<BasisKind>,
+    pub repeats: u32,
+    /// Staircase step (cells between turns).
+    pub step: u32,
+    /// Legendre order for the paper's method (the paper: 6); the exact method uses `auto`.
+    pub paper_order: OrderChoice,
+    pub gamma: f64,
+    /// The paper's method gives up after this many iterations per order.
+    pub max_iterations: u32,
+    pub clock: Clock,
+}
+
+impl Default for Fig5Options {
+    fn default() -> Fig5Options {
+        Fig5Options {
+            sizes: vec![5, 10, 15, 20],
+            methods: vec![Method::Paper, Method::Exact],
+            bases: vec![BasisKind::Legendre, BasisKind::Indicator],
+            repeats: 3,
+            step: 2,
+            paper_order: OrderChoice::Fixed(6),
+            gamma: 0.9,
+            max_iterations: 200,
+            clock: crate::learn::monotonic,
+        }
+    }
+}
+
+/// One configuration's result.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Fig5Row {
+    pub method: &'static str,
+    pub basis: &'static str,
+    pub size: u32,
+    pub states: usize,
+    pub order: Option<u32>,
+    /// Medians over the repeats.
+    pub total_ms: f64,
+    pub lp_ms: f64,
+    pub iterations: u32,
+    pub lp_solves: u32,
+    /// Every repeat reproduced the route.
+    pub reproduced: bool,
+}
+
+/// Runs every configuration; `progress(done, total, what)` after each learn.
+pub fn run(
+    opts: &Fig5Options,
+    progress: &mut dyn FnMut(usize, usize, &str),
+) -> Result<Vec<Fig5Row>, LearnError> {
+    let total = opts.sizes.len() * opts.methods.len() * opts.bases.len() * opts.repeats.max(1) as usize;
+    let mut done = 0;
+    let mut rows = Vec::new();
+    for &n in &opts.sizes {
+        let grid = Grid::unit(n, n).map_err(|e| LearnError::Options(e.to_string()))?;
+        let route = Route::new(&grid, synth::staircase(&grid, opts.step))
+            .map_err(|e| LearnError::Options(e.to_string()))?;
+        for &method in &opts.methods {
+            for &basis in &opts.bases {
+                let lo = LearnOptions {
+                    basis,
+                    method,
+                    order: match method {
+                        Method::Paper => opts.paper_order,
+                        Method::Exact => OrderChoice::Auto { max: None },
+                    },
+                    reward: RewardChoice::Position,
+                    gamma: opts.gamma,
+                    max_iterations: opts.max_iterations,
+                    clock: opts.clock,
+                    ..LearnOptions::default()
+                };
+                let mut runs = Vec::new();
+                for _ in 0..opts.repeats.max(1) {
+                    let l = learn(&grid, &route, &lo, &mut |_| ControlFlow::Continue(()))?;
+                    runs.push(l.summary);
+                    done += 1;
+                    progress(done, total, &format!("{} {} {n}x{n}", method.name(), basis.name()));
+                }
+                let med = |f: &dyn Fn(&crate::learn::Summary) -> f64| {
+                    let mut v: Vec<f64> = runs.iter().map(f).collect();
+                    v.sort_by(f64::total_cmp);
+                    v[v.len() / 2]
+                };
+                rows.push(Fig5Row {
+                    method: method.name(),
+                    basis: basis.name(),
+                    size: n,
+                    states: grid.len(),
+                    order: runs[0].order,
+                    total_ms: med(&|s| s.total_ms),
+                    lp_ms: med(&|s| s.lp_ms),
+                    iterations: med(&|s| s.iterations as f64) as u32,
+                    lp_solves: med(&|s| s.lp_solves as f64) as u32,
+                    reproduced: runs.iter().all(|s| s.reproduced),
+                });
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// The results as a Markdown table.
+pub fn table(rows: &[Fig5Row]) -> String {
+    let mut out = String::from(
+        "| method | basis | grid | states | order | total ms | LP ms | iterations | LP solves | reproduced |\n\
+         |---|---|---|---:|---:|---:|---:|---:|---:|---|\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {}x{} | {} | {} | {:.2} | {:.2} | {} | {} | {} |",
+            r.method,
+            r.basis,
+            r.size,
+            r.size,
+            r.states,
+            r.order.map_or("-".into(), |o| o.to_string()),
+            r.total_ms,
+            r.lp_ms,
+            r.iterations,
+            r.lp_solves,
+            if r.reproduced { "yes" } else { "no" }
+        );
+    }
+    out
+}
+
+/// The figure: (a) total time, (b) iterations, (c) optimiser time, against states.
+pub fn figure(rows: &[Fig5Row]) -> String {
+    let mut keys: Vec<(&str, &str)> = rows.iter().map(|r| (r.method, r.basis)).collect();
+    keys.dedup();
+    keys.sort();
+    keys.dedup();
+    let colours = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b"];
+    let series = |f: &dyn Fn(&Fig5Row) -> f64| -> Vec<Series> {
+        keys.iter()
+            .enumerate()
+            .map(|(i, (m, b))| Series {
+                label: format!("{m}, {b}"),
+                colour: colours[i % colours.len()].to_string(),
+                dashed: *m == "paper",
+                points: rows
+                    .iter()
+                    .filter(|r| r.method == *m && r.basis == *b)
+                    .map(|r| (r.states as f64, f(r)))
+                    .collect(),
+            })
+            .collect()
+    };
+    let panels = [
+        svg::line_chart("(a) total learning time", "states", "ms", &series(&|r| r.total_ms), true),
+        svg::line_chart("(b) iterations", "states", "iterations", &series(&|r| r.iterations as f64), true),
+        svg::line_chart("(c) optimiser time", "states", "ms", &series(&|r| r.lp_ms), true),
+    ];
+    let mut out = String::from(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"1560\" height=\"360\" viewBox=\"0 0 1560 360\">\n",
+    );
+    for (i, p) in panels.iter().enumerate() {
+        let _ = writeln!(out, "<g transform=\"translate({} 0)\">", i * 520);
+        // Nested documents: drop each panel's XML prologue-free <svg> wrapper into a group.
+        out.push_str(p);
+        out.push_str("</g>\n");
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_small_figure_runs_and_renders() {
+        let opts = Fig5Options {
+            sizes: vec![5, 6],
+            repeats: 1,
+            max_iterations: 30,
+            ..Fig5Options::default()
+        };
+        let mut calls = 0;
+        let rows = run(&opts, &mut |done, total, _| {
+            calls += 1;
+            assert!(done <= total);
+        })
+        .unwrap();
+        assert_eq!(rows.len(), 8);
+        assert_eq!(calls, 8);
+        // The exact method reproduces the route in both bases.
+        assert!(rows.iter().filter(|r| r.method == "exact").all(|r| r.reproduced));
+        let t = table(&rows);
+        assert_eq!(t.lines().count(), 2 + 8);
+        let svg = figure(&rows);
+        assert!(svg.contains("(a) total learning time") && svg.contains("exact, indicator"));
+    }
+}
