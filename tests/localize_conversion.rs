@@ -97,7 +97,11 @@ fn rotated_and_shifted_landmark() {
 fn heading_wraps_across_180_degrees() {
     let l = Pose2::new(0.0, 0.0, deg(170.0));
     let p = negated().sensor_pose(l, &sighting(1, -20.0, 0.0, 0.0));
-    assert!((p.theta - deg(-170.0)).abs() < 1e-12, "{}", p.theta.to_degrees());
+    assert!(
+        (p.theta - deg(-170.0)).abs() < 1e-12,
+        "{}",
+        p.theta.to_degrees()
+    );
 }
 
 #[test]

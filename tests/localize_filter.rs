@@ -7,8 +7,8 @@ use std::f64::consts::PI;
 use std::time::Duration;
 
 use apprentice::localize::{
-    Counters, FixOutcome, LocalisationState, Localizer, LocalizerConfig, Odometry,
-    OdometryOutcome, Pose2, RejectReason, Sighting, StarGazerObservation,
+    Counters, FixOutcome, LocalisationState, Localizer, LocalizerConfig, Odometry, OdometryOutcome,
+    Pose2, RejectReason, Sighting, StarGazerObservation,
     geometry::{Mat3, inverse, wrap_angle},
 };
 use localize_sim::*;
@@ -107,7 +107,9 @@ fn jitter_passes_and_a_metre_outlier_is_rejected() {
     let (mut loc, t, mut rng) = localised_at_home(config());
     let before = *loc.counters();
     // 30 s of ±2 cm / ±1° jitter: every frame is used.
-    let (t, _) = stand(&mut loc, t, 1500, |_| one(jittered(&sensor, 2, HOME, &mut rng)));
+    let (t, _) = stand(&mut loc, t, 1500, |_| {
+        one(jittered(&sensor, 2, HOME, &mut rng))
+    });
     let c = *loc.counters();
     assert_eq!(c.accepted - before.accepted, 300);
     assert_eq!(c.rejected(), before.rejected());
@@ -118,7 +120,10 @@ fn jitter_passes_and_a_metre_outlier_is_rejected() {
     let outlier = sensor.exact(2, Pose2::new(HOME.x + 0.8, HOME.y - 0.6, HOME.theta));
     let t = t + ms(100);
     loc.predict(t, Odometry::default());
-    assert_eq!(loc.observe(t, &one(outlier)), FixOutcome::Rejected(RejectReason::Speed));
+    assert_eq!(
+        loc.observe(t, &one(outlier)),
+        FixOutcome::Rejected(RejectReason::Speed)
+    );
     assert!(loc.estimate(t).pose.distance(e.pose) < 1e-9);
     assert_eq!(loc.counters().rejected_speed, 1);
 
@@ -145,7 +150,10 @@ fn unknown_ids_are_rejected_and_counted() {
     let t = t + ms(100);
     // Next to a known, settled landmark the stranger is skipped, the frame used.
     assert_eq!(
-        loc.observe(t, &StarGazerObservation::two(stranger, sensor.exact(2, HOME))),
+        loc.observe(
+            t,
+            &StarGazerObservation::two(stranger, sensor.exact(2, HOME))
+        ),
         FixOutcome::Accepted { landmarks: 1 }
     );
     assert_eq!(
@@ -161,9 +169,18 @@ fn malformed_sightings_are_rejected() {
     let sensor = Sensor::new();
     let (mut loc, t, _) = localised_at_home(config());
     for (k, bad) in [
-        Sighting { x_cm: f64::NAN, ..sensor.exact(2, HOME) },
-        Sighting { angle_deg: f64::INFINITY, ..sensor.exact(2, HOME) },
-        Sighting { y_cm: 1e9, ..sensor.exact(2, HOME) },
+        Sighting {
+            x_cm: f64::NAN,
+            ..sensor.exact(2, HOME)
+        },
+        Sighting {
+            angle_deg: f64::INFINITY,
+            ..sensor.exact(2, HOME)
+        },
+        Sighting {
+            y_cm: 1e9,
+            ..sensor.exact(2, HOME)
+        },
     ]
     .into_iter()
     .enumerate()
@@ -200,7 +217,10 @@ fn distrust_window_after_a_landmark_change_and_after_a_dead_zone() {
         FixOutcome::Accepted { landmarks: 1 }
     );
     // A dead zone: the same landmark must settle again.
-    assert_eq!(next(&mut loc, StarGazerObservation::DeadZone), FixOutcome::DeadZone);
+    assert_eq!(
+        next(&mut loc, StarGazerObservation::DeadZone),
+        FixOutcome::DeadZone
+    );
     for _ in 0..3 {
         assert_eq!(next(&mut loc, one(sensor.exact(18, HOME))), settling);
     }
@@ -303,7 +323,7 @@ fn lost_after_the_timeout_and_localised_again_when_fixes_return() {
             truth.theta,
         );
         loc.predict(t, Odometry::new(ds, 0.0));
-        if k % FIX_EVERY == 0 {
+        if k.is_multiple_of(FIX_EVERY) {
             loc.observe(t, &StarGazerObservation::DeadZone);
         }
         states.push((t - t0, loc.state_at(t)));
@@ -318,7 +338,11 @@ fn lost_after_the_timeout_and_localised_again_when_fixes_return() {
     }
     let e = loc.estimate(t);
     assert_eq!(e.quality, 0.0);
-    assert!(e.position_sigma > sigma0, "{} vs {sigma0}", e.position_sigma);
+    assert!(
+        e.position_sigma > sigma0,
+        "{} vs {sigma0}",
+        e.position_sigma
+    );
     assert!(e.since_fix.unwrap() > Duration::from_secs(2));
 
     // Landmark 18 comes into view: after settling, the first fix is accepted again.
@@ -369,7 +393,10 @@ fn a_wrong_prior_is_replaced_and_a_right_one_used_at_once() {
     let sensor = Sensor::new();
     let mut loc = localizer(config());
     loc.set_prior(Pose2::new(HOME.x + 1.0, HOME.y, HOME.theta), 0.05, 0.05);
-    assert_eq!(loc.state_at(Duration::ZERO), LocalisationState::NotLocalised);
+    assert_eq!(
+        loc.state_at(Duration::ZERO),
+        LocalisationState::NotLocalised
+    );
     let (t, last) = stand(&mut loc, Duration::ZERO, 5 * 20, |_| {
         one(sensor.exact(2, HOME))
     });
@@ -379,9 +406,14 @@ fn a_wrong_prior_is_replaced_and_a_right_one_used_at_once() {
 
     let mut loc = localizer(config());
     loc.set_prior(Pose2::new(HOME.x + 0.03, HOME.y, HOME.theta), 0.05, 0.05);
-    let (_, last) = stand(&mut loc, Duration::ZERO, 5 * 4, |_| one(sensor.exact(2, HOME)));
+    let (_, last) = stand(&mut loc, Duration::ZERO, 5 * 4, |_| {
+        one(sensor.exact(2, HOME))
+    });
     assert_eq!(last, Some(FixOutcome::Accepted { landmarks: 1 }));
-    assert_eq!(loc.counters().initialising + loc.counters().reinitialised, 0);
+    assert_eq!(
+        loc.counters().initialising + loc.counters().reinitialised,
+        0
+    );
 }
 
 #[test]
@@ -391,7 +423,7 @@ fn scattered_outliers_never_reinitialise() {
     let before = *loc.counters();
     let mut outliers = 0;
     let (t, _) = stand(&mut loc, t, 5 * 600, |k| {
-        if (k / FIX_EVERY) % 3 == 0 {
+        if (k / FIX_EVERY).is_multiple_of(3) {
             outliers += 1;
             let a = rng.uniform() * 2.0 * PI;
             let off = Pose2::new(HOME.x + a.cos(), HOME.y + a.sin(), HOME.theta);
@@ -468,7 +500,11 @@ fn l_drive(seed: u64, config: LocalizerConfig) -> (f64, f64, f64, f64, Counters,
 }
 
 fn nees(est: Pose2, truth: Pose2, cov: &Mat3) -> f64 {
-    let e = [est.x - truth.x, est.y - truth.y, wrap_angle(est.theta - truth.theta)];
+    let e = [
+        est.x - truth.x,
+        est.y - truth.y,
+        wrap_angle(est.theta - truth.theta),
+    ];
     let p = inverse(cov).unwrap();
     (0..3)
         .map(|i| (0..3).map(|j| e[i] * p[i][j] * e[j]).sum::<f64>())
@@ -530,6 +566,22 @@ fn heading_tracks_through_the_wrap_while_spinning() {
     let c = loc.counters();
     assert_eq!(c.rejected(), before.rejected(), "{c:?}");
     assert_eq!(c.accepted - before.accepted, truth.len() as u64 / 5);
+}
+
+#[test]
+fn standing_at_heading_pi_with_jitter_across_the_wrap() {
+    // Heading exactly ±π: the ±1° jitter puts every other fix on the other side of the wrap.
+    let sensor = Sensor::new();
+    let facing_west = Pose2::new(HOME.x, HOME.y, PI);
+    let mut rng = Rng::new(3);
+    let mut loc = localizer(config());
+    let (t, _) = stand(&mut loc, Duration::ZERO, 5 * 200, |_| {
+        one(jittered(&sensor, 2, facing_west, &mut rng))
+    });
+    let c = loc.counters();
+    assert_eq!(c.rejected(), 3, "only the settling frames: {c:?}");
+    let (pos, head) = error(loc.estimate(t).pose, facing_west);
+    assert!(pos < 0.01 && head < 0.5f64.to_radians(), "{pos} {head}");
 }
 
 #[test]

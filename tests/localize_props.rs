@@ -69,7 +69,11 @@ fn predict_observe_and_estimate_allocate_nothing() {
     // A drive that exercises every path: pairs, dead zones, settling, outliers, a jump.
     let truth = script(
         Pose2::new(0.6, 0.6, 0.0),
-        &[leg(0.0, 0.0, 1.0), leg(0.3, 0.4, 12.0), leg(0.3, -0.2, 12.0)],
+        &[
+            leg(0.0, 0.0, 1.0),
+            leg(0.3, 0.4, 12.0),
+            leg(0.3, -0.2, 12.0),
+        ],
     );
     let frames: Vec<StarGazerObservation> = truth
         .iter()
@@ -105,8 +109,14 @@ fn predict_observe_and_estimate_allocate_nothing() {
     let c = loc.counters();
     assert_eq!(allocated, 0, "{c:?}");
     // The run really went through the interesting paths.
-    assert!(c.accepted > 50 && c.accepted_pairs > 0 && c.dead_zones > 0, "{c:?}");
-    assert!(c.rejected_settling > 0 && c.rejected_speed + c.rejected_innovation > 0, "{c:?}");
+    assert!(
+        c.accepted > 50 && c.accepted_pairs > 0 && c.dead_zones > 0,
+        "{c:?}"
+    );
+    assert!(
+        c.rejected_settling > 0 && c.rejected_speed + c.rejected_innovation > 0,
+        "{c:?}"
+    );
     assert!(c.reinitialised > 0, "{c:?}");
     assert!(checksum.is_finite());
 }
@@ -128,7 +138,12 @@ fn any_f64() -> impl Strategy<Value = f64> {
 fn sighting() -> impl Strategy<Value = Sighting> {
     // Mostly IDs of the grid (2, 18, …, 178), sometimes strangers.
     let id = prop_oneof![4 => (0u32..12).prop_map(|k| 2 + 16 * k), 1 => any::<u32>()];
-    let realistic = (id.clone(), -180.0f64..180.0, -120.0f64..120.0, -120.0f64..120.0)
+    let realistic = (
+        id.clone(),
+        -180.0f64..180.0,
+        -120.0f64..120.0,
+        -120.0f64..120.0,
+    )
         .prop_map(|(id, a, x, y)| Sighting {
             id,
             angle_deg: a,
@@ -136,15 +151,14 @@ fn sighting() -> impl Strategy<Value = Sighting> {
             y_cm: y,
             z_cm: 220.0,
         });
-    let wild = (id, any_f64(), any_f64(), any_f64(), any_f64()).prop_map(|(id, a, x, y, z)| {
-        Sighting {
+    let wild =
+        (id, any_f64(), any_f64(), any_f64(), any_f64()).prop_map(|(id, a, x, y, z)| Sighting {
             id,
             angle_deg: a,
             x_cm: x * 100.0,
             y_cm: y * 100.0,
             z_cm: z,
-        }
-    });
+        });
     prop_oneof![3 => realistic, 1 => wild]
 }
 
@@ -184,15 +198,17 @@ fn config() -> impl Strategy<Value = LocalizerConfig> {
         0u64..300,
         1u32..12,
     )
-        .prop_map(|(sign, dx, dy, yaw, latency_ms, reacquire)| LocalizerConfig {
-            geometry: SensorGeometry {
-                angle_sign: sign,
-                mount: Mount { dx, dy, yaw },
+        .prop_map(
+            |(sign, dx, dy, yaw, latency_ms, reacquire)| LocalizerConfig {
+                geometry: SensorGeometry {
+                    angle_sign: sign,
+                    mount: Mount { dx, dy, yaw },
+                },
+                fix_latency: Duration::from_millis(latency_ms),
+                reacquire_fixes: reacquire,
+                ..LocalizerConfig::default()
             },
-            fix_latency: Duration::from_millis(latency_ms),
-            reacquire_fixes: reacquire,
-            ..LocalizerConfig::default()
-        })
+        )
 }
 
 #[track_caller]
@@ -204,10 +220,17 @@ fn check_estimate(loc: &Localizer, now: Duration) {
         assert!(e.covariance[i][i] >= 0.0, "{e:?}");
         for j in 0..3 {
             assert!(e.covariance[i][j].is_finite(), "{e:?}");
-            assert!((e.covariance[i][j] - e.covariance[j][i]).abs() <= 1e-9 * (1.0 + e.covariance[i][j].abs()), "{e:?}");
+            assert!(
+                (e.covariance[i][j] - e.covariance[j][i]).abs()
+                    <= 1e-9 * (1.0 + e.covariance[i][j].abs()),
+                "{e:?}"
+            );
         }
     }
-    assert!(e.position_sigma.is_finite() && e.heading_sigma.is_finite(), "{e:?}");
+    assert!(
+        e.position_sigma.is_finite() && e.heading_sigma.is_finite(),
+        "{e:?}"
+    );
     assert!((0.0..=1.0).contains(&e.quality), "{e:?}");
     let c: &Counters = loc.counters();
     assert_eq!(

@@ -20,15 +20,25 @@ use super::sensor::Mount;
 /// Why a calibration could not be computed.
 #[derive(Debug, Clone, PartialEq)]
 pub enum CalibrationError {
-    TooFewSamples { needed: usize, got: usize },
+    TooFewSamples {
+        needed: usize,
+        got: usize,
+    },
     /// Sample `index` has a NaN or infinite value.
-    NonFinite { index: usize },
+    NonFinite {
+        index: usize,
+    },
     /// The headings do not spread enough to separate the centre from the lever arm (turn at least
     /// a quarter, better a full turn). `resultant` is the mean resultant length of the headings
     /// (1 = all the same, 0 = evenly spread).
-    TooLittleRotation { resultant: f64 },
+    TooLittleRotation {
+        resultant: f64,
+    },
     /// The straight drive was shorter than `needed_m`.
-    TooShortDrive { travelled_m: f64, needed_m: f64 },
+    TooShortDrive {
+        travelled_m: f64,
+        needed_m: f64,
+    },
 }
 
 impl fmt::Display for CalibrationError {
@@ -102,9 +112,9 @@ fn check_finite(samples: &[Pose2], needed: usize) -> Result<(), CalibrationError
 pub fn fit_lever_arm(samples: &[Pose2]) -> Result<LeverArmFit, CalibrationError> {
     check_finite(samples, 8)?;
     let n = samples.len() as f64;
-    let (sc, ss) = samples
-        .iter()
-        .fold((0.0, 0.0), |(c, s), p| (c + p.theta.cos(), s + p.theta.sin()));
+    let (sc, ss) = samples.iter().fold((0.0, 0.0), |(c, s), p| {
+        (c + p.theta.cos(), s + p.theta.sin())
+    });
     let resultant = sc.hypot(ss) / n;
     if resultant >= 0.9 {
         return Err(CalibrationError::TooLittleRotation { resultant });
@@ -158,7 +168,7 @@ pub fn fit_mount_yaw(samples: &[Pose2], min_travel: f64) -> Result<MountYawFit, 
     check_finite(samples, 2)?;
     let (first, last) = (samples[0], samples[samples.len() - 1]);
     let travelled_m = first.distance(last);
-    if !(travelled_m >= min_travel) {
+    if travelled_m < min_travel || min_travel.is_nan() {
         return Err(CalibrationError::TooShortDrive {
             travelled_m,
             needed_m: min_travel,
@@ -209,9 +219,10 @@ fn solve4(mut a: [[f64; 4]; 4], mut b: [f64; 4]) -> Option<[f64; 4]> {
         a.swap(col, pivot);
         b.swap(col, pivot);
         for row in (col + 1)..4 {
-            let f = a[row][col] / a[col][col];
-            for k in col..4 {
-                a[row][k] -= f * a[col][k];
+            let pivot_row = a[col];
+            let f = a[row][col] / pivot_row[col];
+            for (v, p) in a[row].iter_mut().zip(pivot_row).skip(col) {
+                *v -= f * p;
             }
             b[row] -= f * b[col];
         }
@@ -266,7 +277,10 @@ mod tests {
         ));
         let mut bad = vec![Pose2::new(0.0, 0.0, 0.0); 10];
         bad[4].x = f64::NAN;
-        assert_eq!(fit_lever_arm(&bad), Err(CalibrationError::NonFinite { index: 4 }));
+        assert_eq!(
+            fit_lever_arm(&bad),
+            Err(CalibrationError::NonFinite { index: 4 })
+        );
     }
 
     #[test]

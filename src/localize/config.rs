@@ -127,11 +127,7 @@ impl LocalizerConfig {
         const NON_NEGATIVE: &str = "must be a finite number ≥ 0";
         const AT_LEAST_ONE: &str = "must be at least 1";
         let m = self.geometry.mount;
-        for (field, value) in [
-            ("mount.dx", m.dx),
-            ("mount.dy", m.dy),
-            ("mount.yaw", m.yaw),
-        ] {
+        for (field, value) in [("mount.dx", m.dx), ("mount.dy", m.dy), ("mount.yaw", m.yaw)] {
             if !value.is_finite() || value.abs() > 10.0 {
                 return Err(ConfigError {
                     field,
@@ -220,32 +216,37 @@ mod tests {
         LocalizerConfig::default().validate().unwrap();
     }
 
+    /// The error for the default configuration with one change.
+    fn error_with(change: impl FnOnce(&mut LocalizerConfig)) -> ConfigError {
+        let mut c = LocalizerConfig::default();
+        change(&mut c);
+        c.validate().unwrap_err()
+    }
+
     #[test]
     fn each_bad_value_is_named() {
-        let mut c = LocalizerConfig::default();
-        c.fix_sigma_xy = -0.01;
-        let e = c.validate().unwrap_err();
+        let e = error_with(|c| c.fix_sigma_xy = -0.01);
         assert_eq!(e.field, "fix_sigma_xy");
         assert!(e.to_string().contains("`fix_sigma_xy` = -0.01"));
-
-        let mut c = LocalizerConfig::default();
-        c.geometry.mount.dx = f64::NAN;
-        assert_eq!(c.validate().unwrap_err().field, "mount.dx");
-
-        let mut c = LocalizerConfig::default();
-        c.reacquire_fixes = 0;
-        assert_eq!(c.validate().unwrap_err().field, "reacquire_fixes");
-
-        let mut c = LocalizerConfig::default();
-        c.lost_after = Duration::ZERO;
-        assert_eq!(c.validate().unwrap_err().field, "lost_after");
-
-        let mut c = LocalizerConfig::default();
-        c.gyro_random_walk = f64::INFINITY;
-        assert_eq!(c.validate().unwrap_err().field, "gyro_random_walk");
-
-        let mut c = LocalizerConfig::default();
-        c.fix_latency = Duration::from_secs(2);
-        assert_eq!(c.validate().unwrap_err().field, "fix_latency");
+        assert_eq!(
+            error_with(|c| c.geometry.mount.dx = f64::NAN).field,
+            "mount.dx"
+        );
+        assert_eq!(
+            error_with(|c| c.reacquire_fixes = 0).field,
+            "reacquire_fixes"
+        );
+        assert_eq!(
+            error_with(|c| c.lost_after = Duration::ZERO).field,
+            "lost_after"
+        );
+        assert_eq!(
+            error_with(|c| c.gyro_random_walk = f64::INFINITY).field,
+            "gyro_random_walk"
+        );
+        assert_eq!(
+            error_with(|c| c.fix_latency = Duration::from_secs(2)).field,
+            "fix_latency"
+        );
     }
 }

@@ -99,7 +99,11 @@ impl Ekf {
     /// impossible) is replaced by a maximally uncertain one rather than propagated.
     fn sanitize(&mut self) {
         symmetrize(&mut self.cov);
-        let caps = [MAX_POSITION_VARIANCE, MAX_POSITION_VARIANCE, MAX_HEADING_VARIANCE];
+        let caps = [
+            MAX_POSITION_VARIANCE,
+            MAX_POSITION_VARIANCE,
+            MAX_HEADING_VARIANCE,
+        ];
         let finite = self.mean.is_finite() && self.cov.iter().flatten().all(|v| v.is_finite());
         if !finite {
             if !self.mean.is_finite() {
@@ -109,7 +113,8 @@ impl Ekf {
             return;
         }
         for (k, cap) in caps.iter().enumerate() {
-            if !(self.cov[k][k] <= *cap) {
+            // Finite here (checked above), so a plain comparison is exact.
+            if self.cov[k][k] > *cap {
                 // Scale the row and column so correlations are kept while the variance is capped.
                 let scale = (cap / self.cov[k][k]).sqrt();
                 for j in 0..3 {

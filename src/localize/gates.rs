@@ -98,7 +98,11 @@ impl Candidate {
         let agrees = self.pose.is_some_and(|p| {
             p.distance(z) <= tol_xy && wrap_angle(p.theta - z.theta).abs() <= tol_theta
         });
-        self.count = if agrees { self.count.saturating_add(1) } else { 1 };
+        self.count = if agrees {
+            self.count.saturating_add(1)
+        } else {
+            1
+        };
         self.pose = Some(z);
         self.count
     }
@@ -137,17 +141,30 @@ impl PoseHistory {
         self.len = (self.len + 1).min(HISTORY_LEN);
     }
 
-    /// The newest recorded pose at or before `t` (or the oldest one if `t` predates them all).
+    /// The pose at `t`, interpolated between the two samples around it (at 50 Hz a sample is up to
+    /// 14 mm from its neighbour); clamped to the oldest or newest sample outside the window.
     pub fn at(&self, t: Duration) -> Option<Pose2> {
-        let mut oldest = None;
+        let mut newer: Option<(Duration, Pose2)> = None;
         for k in 1..=self.len {
             let (te, p) = self.entries[(self.next + HISTORY_LEN - k) % HISTORY_LEN];
             if te <= t {
-                return Some(p);
+                let Some((tn, pn)) = newer else {
+                    return Some(p);
+                };
+                let span = (tn - te).as_secs_f64();
+                if span <= 0.0 {
+                    return Some(p);
+                }
+                let f = (t - te).as_secs_f64() / span;
+                return Some(Pose2::new(
+                    p.x + f * (pn.x - p.x),
+                    p.y + f * (pn.y - p.y),
+                    wrap_angle(p.theta + f * wrap_angle(pn.theta - p.theta)),
+                ));
             }
-            oldest = Some(p);
+            newer = Some((te, p));
         }
-        oldest
+        newer.map(|(_, p)| p)
     }
 }
 
@@ -200,14 +217,28 @@ mod tests {
     }
 
     #[test]
-    fn history_returns_the_newest_pose_not_after_t() {
+    fn history_interpolates_between_samples_and_clamps_outside() {
         let mut h = PoseHistory::default();
         assert_eq!(h.at(Duration::ZERO), None);
-        for k in 0..100u64 {
-            h.push(Duration::from_millis(20 * k), Pose2::new(k as f64, 0.0, 0.0));
+        for k in 0..100u32 {
+            let theta = wrap_angle(3.0 + 0.1 * f64::from(k));
+            h.push(
+                Duration::from_millis(20 * u64::from(k)),
+                Pose2::new(f64::from(k), 0.0, theta),
+            );
         }
+        // Newer than the newest: the newest.
         assert_eq!(h.at(Duration::from_millis(1990)).unwrap().x, 99.0);
-        assert_eq!(h.at(Duration::from_millis(1975)).unwrap().x, 98.0);
+        let p = h.at(Duration::from_millis(1975)).unwrap();
+        assert!((p.x - 98.75).abs() < 1e-12);
+        // Samples 64 and 65 straddle the ±π wrap (3.117 and −3.066 rad): interpolated the short
+        // way, not through zero.
+        let q = h.at(Duration::from_millis(1290)).unwrap();
+        assert!(
+            (q.theta - wrap_angle(3.0 + 6.45)).abs() < 1e-9,
+            "{}",
+            q.theta
+        );
         // Older than the window: the oldest kept (100 − 64 = 36).
         assert_eq!(h.at(Duration::from_millis(10)).unwrap().x, 36.0);
     }

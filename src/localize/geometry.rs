@@ -22,7 +22,11 @@ impl Pose2 {
     /// `self ⊕ local`: the pose reached by applying `local` (expressed in `self`'s frame).
     pub fn compose(self, local: Pose2) -> Pose2 {
         let (dx, dy) = rotate(self.theta, local.x, local.y);
-        Pose2::new(self.x + dx, self.y + dy, wrap_angle(self.theta + local.theta))
+        Pose2::new(
+            self.x + dx,
+            self.y + dy,
+            wrap_angle(self.theta + local.theta),
+        )
     }
 
     /// `self⁻¹ ⊕ other`: `other` expressed in `self`'s frame.
@@ -129,6 +133,7 @@ pub fn dot(a: &Vec3, b: &Vec3) -> f64 {
 }
 
 /// Averages the off-diagonal pairs so rounding cannot make a covariance drift asymmetric.
+#[allow(clippy::needless_range_loop)] // (i, j) and (j, i) are visited together: indices are clearer
 pub fn symmetrize(a: &mut Mat3) {
     for i in 0..3 {
         for j in (i + 1)..3 {

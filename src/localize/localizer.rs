@@ -20,6 +20,8 @@ const MAX_SIGHTING_CM: f64 = 2000.0;
 
 /// Initial covariance without a prior: "anywhere in a kilometre, any heading" (the EKF caps it).
 const UNKNOWN_VARIANCE: f64 = 1.0e6;
+/// The smallest prior variance accepted: a prior claimed perfect would make the filter deaf.
+const MIN_PRIOR_VARIANCE: f64 = 1.0e-9;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Mode {
@@ -94,16 +96,24 @@ impl Localizer {
 
     /// Starts from a believed pose (e.g. the last pose saved before shutdown) with the given 1σ
     /// uncertainties. The state is "not yet localised" until a fix agrees with it; if fixes keep
-    /// disagreeing, `reacquire_fixes` consistent ones replace it.
+    /// disagreeing, `reacquire_fixes` consistent ones replace it. A non-finite pose is no prior at
+    /// all ([`Self::reset`]); a negative or non-finite σ means "unknown" in that component, and a
+    /// zero σ is raised to 0.03 mm / 0.002° so that fixes can still move the estimate.
     pub fn set_prior(&mut self, pose: Pose2, sigma_xy: f64, sigma_theta: f64) {
-        let (vxy, vth) = (sigma_xy * sigma_xy, sigma_theta * sigma_theta);
-        let pose = if pose.is_finite() {
-            Pose2::new(pose.x, pose.y, wrap_angle(pose.theta))
-        } else {
-            Pose2::default()
+        if !pose.is_finite() {
+            self.reset();
+            return;
+        }
+        let var = |sigma: f64| {
+            if sigma.is_finite() && sigma >= 0.0 {
+                (sigma * sigma).clamp(MIN_PRIOR_VARIANCE, UNKNOWN_VARIANCE)
+            } else {
+                UNKNOWN_VARIANCE
+            }
         };
-        let var = |v: f64| if v.is_finite() && v > 0.0 { v } else { UNKNOWN_VARIANCE };
-        self.filter = Ekf::new(pose, diag(var(vxy), var(vxy), var(vth)));
+        let (vxy, vth) = (var(sigma_xy), var(sigma_theta));
+        let pose = Pose2::new(pose.x, pose.y, wrap_angle(pose.theta));
+        self.filter = Ekf::new(pose, diag(vxy, vxy, vth));
         self.mode = Mode::Tracking;
         self.ever_localised = false;
         self.last_trusted = None;

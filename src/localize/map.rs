@@ -45,7 +45,10 @@ pub enum MapError {
 impl fmt::Display for MapError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            MapError::Empty => write!(f, "the landmark map is empty: configure at least one landmark"),
+            MapError::Empty => write!(
+                f,
+                "the landmark map is empty: configure at least one landmark"
+            ),
             MapError::DuplicateId {
                 id,
                 first_index,
@@ -150,21 +153,32 @@ mod tests {
 
     #[test]
     fn lookup_finds_every_entry_and_nothing_else() {
-        let m = LandmarkMap::new(&[e(370, 1.0, 2.0, 0.1), e(48, 0.0, 0.0, 0.0), e(4610, -1.0, 3.0, 7.0)])
-            .unwrap();
+        let m = LandmarkMap::new(&[
+            e(370, 1.0, 2.0, 0.1),
+            e(48, 0.0, 0.0, 0.0),
+            e(4610, -1.0, 3.0, 7.0),
+        ])
+        .unwrap();
         assert_eq!(m.len(), 3);
         assert_eq!(m.get(48), Some(Pose2::new(0.0, 0.0, 0.0)));
         assert_eq!(m.get(370), Some(Pose2::new(1.0, 2.0, 0.1)));
         let yaw = m.get(4610).unwrap().theta;
         assert!((yaw - wrap_angle(7.0)).abs() < 1e-12);
         assert_eq!(m.get(49), None);
-        assert_eq!(m.iter().map(|(id, _)| id).collect::<Vec<_>>(), vec![48, 370, 4610]);
+        assert_eq!(
+            m.iter().map(|(id, _)| id).collect::<Vec<_>>(),
+            vec![48, 370, 4610]
+        );
     }
 
     #[test]
     fn duplicate_ids_are_refused_naming_both_entries() {
-        let err = LandmarkMap::new(&[e(5, 0.0, 0.0, 0.0), e(7, 1.0, 0.0, 0.0), e(5, 2.0, 0.0, 0.0)])
-            .unwrap_err();
+        let err = LandmarkMap::new(&[
+            e(5, 0.0, 0.0, 0.0),
+            e(7, 1.0, 0.0, 0.0),
+            e(5, 2.0, 0.0, 0.0),
+        ])
+        .unwrap_err();
         assert_eq!(
             err,
             MapError::DuplicateId {
@@ -181,9 +195,25 @@ mod tests {
     fn non_finite_and_empty_maps_are_refused() {
         assert_eq!(LandmarkMap::new(&[]).unwrap_err(), MapError::Empty);
         let err = LandmarkMap::new(&[e(1, 0.0, f64::NAN, 0.0)]).unwrap_err();
-        assert!(matches!(err, MapError::BadValue { id: 1, index: 0, field: "y", .. }));
+        assert!(matches!(
+            err,
+            MapError::BadValue {
+                id: 1,
+                index: 0,
+                field: "y",
+                ..
+            }
+        ));
         let err = LandmarkMap::new(&[e(1, 0.0, 0.0, 0.0), e(2, 2e4, 0.0, 0.0)]).unwrap_err();
-        assert!(matches!(err, MapError::BadValue { id: 2, index: 1, field: "x", .. }));
+        assert!(matches!(
+            err,
+            MapError::BadValue {
+                id: 2,
+                index: 1,
+                field: "x",
+                ..
+            }
+        ));
         assert!(err.to_string().contains("`x`"));
     }
 }

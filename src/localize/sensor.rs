@@ -89,7 +89,11 @@ impl SensorGeometry {
     /// `robot`: the forward model for simulated devices and tests. `z_cm` is passed through.
     pub fn sighting_for(&self, id: u32, landmark: Pose2, robot: Pose2, z_cm: f64) -> Sighting {
         let sensor = self.sensor_from_robot(robot);
-        let (x, y) = rotate(-landmark.theta, sensor.x - landmark.x, sensor.y - landmark.y);
+        let (x, y) = rotate(
+            -landmark.theta,
+            sensor.x - landmark.x,
+            sensor.y - landmark.y,
+        );
         let angle = self.angle_sign.factor() * wrap_angle(sensor.theta - landmark.theta);
         Sighting {
             id,
@@ -113,8 +117,41 @@ impl SensorGeometry {
     /// The two-ID firmware has no map mode; this is how a map is built at application level.
     pub fn survey(&self, known: Pose2, of_known: &Sighting, of_new: &Sighting) -> Pose2 {
         let sensor = self.sensor_pose(known, of_known);
-        let theta = wrap_angle(sensor.theta - self.angle_sign.factor() * of_new.angle_deg.to_radians());
+        let theta =
+            wrap_angle(sensor.theta - self.angle_sign.factor() * of_new.angle_deg.to_radians());
         let (dx, dy) = rotate(theta, of_new.x_cm / 100.0, of_new.y_cm / 100.0);
         Pose2::new(sensor.x - dx, sensor.y - dy, theta)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lever_arm_jacobian_matches_finite_differences() {
+        let g = SensorGeometry {
+            mount: Mount {
+                dx: 0.12,
+                dy: -0.05,
+                yaw: 0.3,
+            },
+            ..SensorGeometry::default()
+        };
+        for theta in [-3.0, -1.0, 0.0, 0.7, 2.5] {
+            let sensor = g.sensor_from_robot(Pose2::new(1.0, 2.0, theta));
+            let h = 1e-6;
+            let plus = g.robot_from_sensor(Pose2::new(sensor.x, sensor.y, sensor.theta + h));
+            let minus = g.robot_from_sensor(Pose2::new(sensor.x, sensor.y, sensor.theta - h));
+            let (a, b) = g.lever_arm_jacobian(theta);
+            assert!(
+                ((plus.x - minus.x) / (2.0 * h) - a).abs() < 1e-8,
+                "θ {theta}"
+            );
+            assert!(
+                ((plus.y - minus.y) / (2.0 * h) - b).abs() < 1e-8,
+                "θ {theta}"
+            );
+        }
     }
 }

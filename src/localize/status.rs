@@ -55,9 +55,13 @@ pub enum RejectReason {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FixOutcome {
     /// Fused into the estimate; `landmarks` is how many sightings it was built from (1 or 2).
-    Accepted { landmarks: u8 },
+    Accepted {
+        landmarks: u8,
+    },
     /// Without a prior: a consistent fix collected toward initialisation (`consistent` so far).
-    Initialising { consistent: u32 },
+    Initialising {
+        consistent: u32,
+    },
     /// Without a prior: enough consistent fixes; the filter starts from this one.
     Initialised,
     /// Rejected by a gate, but it completed a run of consistent rejected fixes: the filter was

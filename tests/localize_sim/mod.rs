@@ -200,7 +200,10 @@ pub fn script(start: Pose2, legs: &[Leg]) -> Vec<(Pose2, f64, f64)> {
 
 /// Error of an estimate against the truth: (position m, heading rad).
 pub fn error(est: Pose2, truth: Pose2) -> (f64, f64) {
-    (est.distance(truth), wrap_angle(est.theta - truth.theta).abs())
+    (
+        est.distance(truth),
+        wrap_angle(est.theta - truth.theta).abs(),
+    )
 }
 
 pub fn ms(t: u64) -> Duration {
