@@ -5,8 +5,8 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use apprentice::localize::{
-    LandmarkEntry, LandmarkMap, Localizer, LocalizerConfig, Mount, Odometry, Pose2,
-    SensorGeometry, StarGazerObservation,
+    LandmarkEntry, LandmarkMap, Localizer, LocalizerConfig, Mount, Odometry, Pose2, SensorGeometry,
+    StarGazerObservation,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
 
@@ -35,7 +35,14 @@ fn map() -> LandmarkMap {
 }
 
 /// A localiser tracking a robot at `pose` seeing landmark 2 (and 18), and the two sightings.
-fn tracking(config: LocalizerConfig) -> (Localizer, StarGazerObservation, StarGazerObservation, Duration) {
+fn tracking(
+    config: LocalizerConfig,
+) -> (
+    Localizer,
+    StarGazerObservation,
+    StarGazerObservation,
+    Duration,
+) {
     let g = config.geometry;
     let map = map();
     let pose = Pose2::new(0.7, 0.3, 0.5);
@@ -48,7 +55,12 @@ fn tracking(config: LocalizerConfig) -> (Localizer, StarGazerObservation, StarGa
         loc.predict(t, Odometry::default());
         loc.observe(t, &StarGazerObservation::two(a, b));
     }
-    (loc, StarGazerObservation::one(a), StarGazerObservation::two(a, b), t)
+    (
+        loc,
+        StarGazerObservation::one(a),
+        StarGazerObservation::two(a, b),
+        t,
+    )
 }
 
 fn config() -> LocalizerConfig {
