@@ -1,1 +1,0 @@
-//! Configuration: one TOML file, validated at start.
