@@ -99,7 +99,37 @@ fn outside_corridor(g: &Grid, path: &[Cell], x: f64, y: f64) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// Distance from the point to the polyline through the path's cell centres.
+fn off_centre_line(g: &Grid, path: &[Cell], x: f64, y: f64) -> f64 {
+    let pts: Vec<(f64, f64)> = path.iter().map(|c| g.centre(*c)).collect();
+    if pts.len() == 1 {
+        return (x - pts[0].0).hypot(y - pts[0].1);
+    }
+    pts.windows(2)
+        .map(|w| {
+            let ((ax, ay), (bx, by)) = (w[0], w[1]);
+            let (dx, dy) = (bx - ax, by - ay);
+            let u = (((x - ax) * dx + (y - ay) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+            (x - ax - u * dx).hypot(y - ay - u * dy)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// A small deterministic noise source (xorshift), uniform in [−1, 1].
+struct Noise(u64);
+
+impl Noise {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
 struct Trace {
+    /// Worst distance from the centre line once the robot has reached the second cell.
+    max_off_line: f64,
     goal_events: usize,
     reached: Vec<usize>,
     max_outside: f64,
@@ -109,18 +139,28 @@ struct Trace {
 
 /// Drives `path` from the given start; checks the limits every frame.
 fn drive(path: &[Cell], start: (f64, f64, f64), delay_frames: usize, limit_s: f64) -> Trace {
+    drive_noisy(path, start, delay_frames, limit_s, 0.0)
+}
+
+/// As [`drive`], with the pose estimate off by up to `noise_m` (and `noise_m`·5 rad) per frame.
+fn drive_noisy(path: &[Cell], start: (f64, f64, f64), delay_frames: usize, limit_s: f64, noise_m: f64) -> Trace {
+    let mut noise = Noise(0x9E37_79B9_7F4A_7C15);
     let g = grid();
     let p = Params::default();
     let mut ex = Executor::new(p, g);
     ex.set_path(path).unwrap();
     let mut robot = Robot::new(start.0, start.1, start.2, delay_frames);
     let mut prev = Velocity::ZERO;
-    let mut trace = Trace { goal_events: 0, reached: vec![], max_outside: 0.0, time_s: 0.0, robot: Robot::new(0.0, 0.0, 0.0, 0) };
+    let mut trace = Trace { max_off_line: 0.0, goal_events: 0, reached: vec![], max_outside: 0.0, time_s: 0.0, robot: Robot::new(0.0, 0.0, 0.0, 0) };
     let frames = (limit_s / DT) as u64;
     let mut settled = 0;
     for k in 0..frames {
         let now = Duration::from_millis(k * DT_MS);
-        let out = ex.step(&robot.pose(), now);
+        let mut pose = robot.pose();
+        pose.x += noise_m * noise.next();
+        pose.y += noise_m * noise.next();
+        pose.theta += 5.0 * noise_m * noise.next();
+        let out = ex.step(&pose, now);
         let c = out.cmd;
         assert!(c.v.abs() <= p.max_speed + 1e-9, "speed {c:?} at {now:?}");
         assert!(c.omega.abs() <= p.max_turn_rate + 1e-9, "turn rate {c:?} at {now:?}");
@@ -143,6 +183,9 @@ fn drive(path: &[Cell], start: (f64, f64, f64), delay_frames: usize, limit_s: f6
         assert!(!matches!(out.event, Some(ExecEvent::BumpBlocked { .. })));
         robot.apply(c);
         trace.max_outside = trace.max_outside.max(outside_corridor(&g, path, robot.x, robot.y));
+        if trace.reached.iter().any(|&i| i >= 1) {
+            trace.max_off_line = trace.max_off_line.max(off_centre_line(&g, path, robot.x, robot.y));
+        }
         if trace.goal_events > 0 && c == Velocity::ZERO {
             settled += 1;
             if settled > 2 * delay_frames + 10 {
@@ -160,6 +203,10 @@ fn assert_arrived(path: &[Cell], t: &Trace, tolerance: f64) {
     let d = (t.robot.x - gx).hypot(t.robot.y - gy);
     assert_eq!(t.goal_events, 1, "goal reported exactly once");
     assert!(d <= tolerance, "stopped {d:.3} m from the goal centre");
+    eprintln!(
+        "arrived {d:.4} m from the goal centre after {:.2} s; worst {:.4} m outside the corridor, {:.4} m off the centre line",
+        t.time_s, t.max_outside, t.max_off_line
+    );
     let mut sorted = t.reached.clone();
     sorted.dedup();
     assert!(sorted.windows(2).all(|w| w[0] < w[1]), "progress only goes forward: {:?}", t.reached);
@@ -173,7 +220,8 @@ fn l_shaped_path() {
     let t = drive(&path, (x, y, 0.0), 0, 60.0);
     assert_arrived(&path, &t, Params::default().arrival_tolerance);
     assert!(t.max_outside < 0.005, "left the corridor by {:.3} m", t.max_outside);
-    assert_eq!(t.reached.len(), path.len() - 1, "every cell after the first reported once: {:?}", t.reached);
+    assert_eq!(t.reached, (0..path.len()).collect::<Vec<_>>(), "every cell reported once, in order");
+    assert!(t.max_off_line < 0.03, "strayed {:.3} m from the centre line", t.max_off_line);
     // 5 m at ≤ 0.25 m/s is 20 s; plus one turn and the ramps.
     assert!(t.time_s > 20.0 && t.time_s < 30.0, "took {} s", t.time_s);
 }
@@ -185,6 +233,7 @@ fn u_turn() {
     let t = drive(&path, (x, y, 0.0), 0, 60.0);
     assert_arrived(&path, &t, Params::default().arrival_tolerance);
     assert!(t.max_outside < 0.005, "left the corridor by {:.3} m", t.max_outside);
+    assert!(t.max_off_line < 0.03, "strayed {:.3} m from the centre line", t.max_off_line);
 }
 
 #[test]
@@ -220,6 +269,17 @@ fn single_cell_path_centres_the_robot() {
     let path = cells(&[(4, 4)]);
     let t = drive(&path, (2.38, 2.1, 1.0), 0, 30.0);
     assert_arrived(&path, &t, Params::default().arrival_tolerance);
+}
+
+#[test]
+fn l_shaped_path_with_a_noisy_pose() {
+    // ±2 cm and ±0.1 rad of fresh noise every frame (StarGazer repeatability is ~2 cm).
+    let path = chain(&[run((1, 1), (6, 1)), run((6, 1), (6, 6))]);
+    let (x, y) = grid().centre(path[0]);
+    let t = drive_noisy(&path, (x, y, 0.0), 0, 60.0, 0.02);
+    assert_arrived(&path, &t, Params::default().arrival_tolerance + 0.02);
+    assert!(t.max_outside < 0.01, "left the corridor by {:.3} m", t.max_outside);
+    assert!(t.max_off_line < 0.08, "strayed {:.3} m from the centre line", t.max_off_line);
 }
 
 #[test]
@@ -374,12 +434,12 @@ fn stuck_back_off_ends_by_timeout() {
 #[test]
 fn block_of_the_cell_ahead_stops_and_holds_without_backing_off() {
     let (mut ex, mut robot, now, _) = drive_until(1.6); // in (3,1), heading for (4,1)
-    assert_eq!(ex.progress().target, 4, "driving into (4,1)");
+    assert_eq!(ex.path()[ex.progress().target], Cell::new(4, 1), "driving into (4,1)");
     ex.block(Cell::new(4, 1));
     assert_eq!(ex.phase(), Phase::AwaitingPath);
     let p = Params::default();
     let mut prev = ex.last_command();
-    for k in 1..500 {
+    for k in 0..500 {
         let out = ex.step(&robot.pose(), now + Duration::from_millis(k * DT_MS));
         assert!(out.cmd.v >= 0.0, "no back-off");
         assert!((out.cmd.v - prev.v).abs() <= p.max_accel * DT + 1e-9, "a controlled stop");
@@ -465,10 +525,10 @@ fn stop_ramps_and_halt_is_immediate() {
     let v0 = ex.last_command().v;
     ex.stop();
     assert_eq!(ex.phase(), Phase::Idle);
-    let out = ex.step(&robot.pose(), now + Duration::from_millis(DT_MS));
+    let out = ex.step(&robot.pose(), now);
     assert!((out.cmd.v - (v0 - Params::default().max_accel * DT)).abs() < 1e-9, "ramps down");
     ex.halt();
-    let out = ex.step(&robot.pose(), now + Duration::from_millis(2 * DT_MS));
+    let out = ex.step(&robot.pose(), now + Duration::from_millis(DT_MS));
     assert_eq!(out.cmd, Velocity::ZERO);
     assert!(ex.path().is_empty());
 }
@@ -493,7 +553,7 @@ fn replan_while_moving_keeps_the_velocity_continuous() {
     let (mut ex, mut robot, now, _) = drive_until(1.6);
     let v = ex.last_command();
     ex.set_path(&cells(&[(3, 1), (4, 1), (4, 2), (4, 3)])).unwrap();
-    let out = ex.step(&robot.pose(), now + Duration::from_millis(DT_MS));
+    let out = ex.step(&robot.pose(), now);
     assert!((out.cmd.v - v.v).abs() <= Params::default().max_accel * DT + 1e-9);
     let mut goal = false;
     for k in 2..2000 {
@@ -503,4 +563,50 @@ fn replan_while_moving_keeps_the_velocity_continuous() {
     }
     assert!(goal);
     assert_eq!(grid().cell_of(robot.x, robot.y), Some(Cell::new(4, 3)));
+}
+
+// ---------------------------------------------------------------- random paths
+
+mod random_paths {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A self-avoiding walk of up to `len` cells on the 10×10 grid from `start`.
+    fn walk(start: (u16, u16), moves: &[u8]) -> Vec<Cell> {
+        let mut v = vec![start];
+        for &m in moves {
+            let (c, r) = *v.last().unwrap();
+            let next = match m % 4 {
+                0 if c + 1 < 10 => (c + 1, r),
+                1 if r + 1 < 10 => (c, r + 1),
+                2 if c > 0 => (c - 1, r),
+                3 if r > 0 => (c, r - 1),
+                _ => continue,
+            };
+            if !v.contains(&next) {
+                v.push(next);
+            }
+        }
+        cells(&v)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+
+        /// Any path, any start pose inside its first cell: the goal is reached, the robot stays
+        /// in the corridor and within the limits (checked by `drive`).
+        #[test]
+        fn any_path_from_any_pose_in_its_first_cell(
+            start in (0u16..10, 0u16..10),
+            moves in prop::collection::vec(any::<u8>(), 1..30),
+            off in (-0.2f64..0.2, -0.2f64..0.2),
+            heading in -3.14f64..3.14,
+        ) {
+            let path = walk(start, &moves);
+            let (cx, cy) = grid().centre(path[0]);
+            let t = drive(&path, (cx + off.0, cy + off.1, heading), 0, 200.0);
+            assert_arrived(&path, &t, Params::default().arrival_tolerance);
+            prop_assert!(t.max_outside < 0.01, "left the corridor by {:.3} m on {:?}", t.max_outside, path);
+        }
+    }
 }

@@ -757,7 +757,12 @@ fn every_event_in_every_mode_has_a_row() {
 #[test]
 fn every_command_gets_exactly_one_reply() {
     for (s, e, _, _) in rows() {
-        let is_command = matches!(event(e), Event::Command(_) | Event::Button(_));
+        // The switch turned off is a command only when it ends a teaching session.
+        let is_command = match event(e) {
+            Event::Command(_) | Event::Button(_) | Event::ModeSwitch { on: true } => true,
+            Event::ModeSwitch { on: false } => situation(s).mode() == T,
+            _ => false,
+        };
         let (_, acts) = run(s, e);
         let replies = acts.iter().filter(|a| matches!(a, Action::Reply(_))).count();
         assert_eq!(replies, usize::from(is_command), "{s} + {e}: {acts:?}");

@@ -187,9 +187,10 @@ enum State {
     Arrived,
 }
 
-/// Share of the arrival tolerance left when the approach profile reaches the approach speed:
-/// the last bit is covered while ramping down, which lands the robot near the centre.
-const PROFILE_MARGIN: f64 = 0.5;
+/// The approach profile aims this share of the arrival tolerance short of a stop point, so that
+/// the ramp down after "arrived" ends near the point rather than past it (with some allowance
+/// for actuation delay).
+const PROFILE_MARGIN: f64 = 0.2;
 
 /// The motion executor. See the module documentation.
 #[derive(Debug, Clone)]
@@ -464,7 +465,10 @@ impl Executor {
                 break (wx, wy);
             }
             let done = if self.is_corner(self.target) {
-                d < self.corner_tolerance()
+                // Stop on the corner like on the goal, so the turn starts on the centre line;
+                // a robot that slid past it (slip, delay) turns from where it is.
+                let behind = dx * pose.theta.cos() + dy * pose.theta.sin() < 0.0;
+                d < self.p.arrival_tolerance || (d < self.corner_tolerance() && behind)
             } else {
                 let (nx, ny) = self.waypoint(self.target + 1);
                 let passed = (pose.x - wx) * (nx - wx) + (pose.y - wy) * (ny - wy) >= 0.0;
@@ -518,7 +522,7 @@ impl Executor {
                 return (dist, self.p.arrival_tolerance);
             }
             if self.is_corner(i) {
-                return (dist, self.corner_tolerance());
+                return (dist, self.p.arrival_tolerance);
             }
             (px, py) = (wx, wy);
             i += 1;
@@ -544,7 +548,7 @@ impl Executor {
         self.grid.cell_width().min(self.grid.cell_height())
     }
 
-    /// Within this distance of a corner the turn toward the next leg begins.
+    /// A corner the robot has passed within this distance counts as reached.
     fn corner_tolerance(&self) -> f64 {
         self.p.arrival_tolerance.max(0.15 * self.cell_size())
     }
