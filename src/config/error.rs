@@ -164,7 +164,8 @@ impl<'a> KeyIndex<'a> {
                     None
                 }
             })
-            .min_by_key(|(len, _)| *len)
+            // Ties (an array of tables and its element share the header's span): the deeper key.
+            .min_by_key(|(len, e)| (*len, std::cmp::Reverse(e.path.len())))
             .map(|(_, e)| e.path.as_str())
     }
 
@@ -173,6 +174,11 @@ impl<'a> KeyIndex<'a> {
         let e = self.entries.iter().find(|e| e.path == path)?;
         let start = if e.key.is_empty() { e.value.start } else { e.key.start };
         Some(self.line_col(start))
+    }
+
+    /// The text of a 1-based line.
+    pub(crate) fn line_text(&self, line: usize) -> Option<&'a str> {
+        self.text.lines().nth(line.checked_sub(1)?)
     }
 
     pub(crate) fn line_col(&self, offset: usize) -> (usize, usize) {

@@ -93,7 +93,9 @@ impl Config {
     /// The arena grid. Never fails for a validated configuration.
     pub fn grid(&self) -> Result<Grid, GridError> {
         let a = &self.arena;
-        Grid::new(a.xmin, a.ymin, a.xmax, a.ymax, self.grid.nx, self.grid.ny)
+        let nx = u16::try_from(self.grid.nx).map_err(|_| GridError::TooManyCells)?;
+        let ny = u16::try_from(self.grid.ny).map_err(|_| GridError::TooManyCells)?;
+        Grid::new(a.xmin, a.ymin, a.xmax, a.ymax, nx, ny)
     }
 
     /// The executor's limits and gains.
@@ -133,7 +135,7 @@ impl Config {
     /// The mode switch, if one is configured (and the buttons are enabled).
     pub fn mode_switch(&self) -> Option<ModeSwitch> {
         let b = &self.buttons;
-        let bit = b.mode_switch_input.filter(|_| b.enabled)?;
+        let bit = u8::try_from(b.mode_switch_input.filter(|_| b.enabled)?).ok()?;
         Some(ModeSwitch::new(bit, b.mode_switch_active_high, Duration::from_millis(b.mode_switch_debounce_ms)))
     }
 
@@ -195,13 +197,20 @@ fn problem_from_toml(e: &toml::de::Error, index: &KeyIndex<'_>) -> Problem {
             });
         }
     }
-    let (line, column) = match span {
+    let (line, column) = match &span {
         Some(s) => {
             let (l, c) = index.line_col(s.start);
             (Some(l), Some(c))
         }
         None => (None, None),
     };
+    let mut message = message;
+    if kind == ProblemKind::Syntax {
+        // No key to name: quote the line instead.
+        if let Some(text) = line.and_then(|l| index.line_text(l)) {
+            message = format!("{message}: `{}`", text.trim());
+        }
+    }
     Problem {
         kind,
         key,

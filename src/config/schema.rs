@@ -137,8 +137,9 @@ impl Default for ArenaConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GridConfig {
-    pub nx: u16,
-    pub ny: u16,
+    /// `u32` so that a too-large value gets the range message, not a type error; ≤ 256.
+    pub nx: u32,
+    pub ny: u32,
 }
 
 impl Default for GridConfig {
@@ -354,7 +355,7 @@ pub struct ButtonsConfig {
     pub enabled: bool,
     /// Kobuki digital input (0–3) wired to a teach switch; absent = no switch.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub mode_switch_input: Option<u8>,
+    pub mode_switch_input: Option<u32>,
     /// The switch is "on" when the input reads 1.
     pub mode_switch_active_high: bool,
     pub mode_switch_debounce_ms: u64,

@@ -102,6 +102,8 @@ pub(crate) fn validate(c: &Config, index: &KeyIndex<'_>) -> Vec<Problem> {
     motion(c, &mut k);
     teaching(c, &mut k);
     rest(c, &mut k);
+    // In file order; problems about keys left at their default come last.
+    k.problems.sort_by_key(|p| (p.line.is_none(), p.line, p.column));
     k.problems
 }
 
@@ -182,8 +184,8 @@ fn arena_and_grid(c: &Config, k: &mut Checker<'_>) {
     ] {
         finite &= k.range(key, v, B::I(-1000.0), B::I(1000.0), "m");
     }
-    let nx = k.int("grid.nx", u64::from(c.grid.nx), 2, 256, "cells");
-    let ny = k.int("grid.ny", u64::from(c.grid.ny), 2, 256, "cells");
+    let nx = k.int("grid.nx", u64::from(c.grid.nx), 2, MAX_CELLS_PER_AXIS, "cells");
+    let ny = k.int("grid.ny", u64::from(c.grid.ny), 2, MAX_CELLS_PER_AXIS, "cells");
     if !finite {
         return;
     }
@@ -210,6 +212,9 @@ fn arena_and_grid(c: &Config, k: &mut Checker<'_>) {
     }
 }
 
+/// Cells per axis at most: 65 536 states is far past what learning is meant for.
+pub const MAX_CELLS_PER_AXIS: u64 = 256;
+
 /// The smallest cell that makes sense with ~2 cm StarGazer repeatability.
 const MIN_CELL: f64 = 0.05;
 
@@ -219,7 +224,8 @@ fn localization(c: &Config, k: &mut Checker<'_>) {
     k.int("localization.distrust_after_dead_zone", u64::from(l.distrust_after_dead_zone), 0, 50, "frames");
     if k.range("localization.speed_gate_mps", l.speed_gate_mps, B::X(0.0), B::I(10.0), "m/s") {
         let fastest = c.motion.max_speed_mps.max(c.teaching.teleop_max_speed_mps);
-        if l.speed_gate_mps <= fastest {
+        // Only against speed limits that are valid themselves (else that is the problem).
+        if fastest <= KOBUKI_MAX_SPEED && l.speed_gate_mps <= fastest {
             k.inconsistent(
                 "localization.speed_gate_mps",
                 format!(
@@ -243,7 +249,7 @@ fn learning(c: &Config, k: &mut Checker<'_>) {
     if let Order::Fixed(n) = l.order {
         if k.int("learning.order", u64::from(n), 1, 20, "") {
             let cells = c.grid.nx.min(c.grid.ny);
-            if n > u32::from(cells) {
+            if n > cells {
                 k.inconsistent(
                     "learning.order",
                     format!(
@@ -270,7 +276,7 @@ fn motion(c: &Config, k: &mut Checker<'_>) {
     {
         let cell = ((c.arena.xmax - c.arena.xmin) / f64::from(c.grid.nx))
             .min((c.arena.ymax - c.arena.ymin) / f64::from(c.grid.ny));
-        if m.arrival_tolerance_m >= cell / 2.0 {
+        if cell >= MIN_CELL && m.arrival_tolerance_m >= cell / 2.0 {
             k.inconsistent(
                 "motion.arrival_tolerance_m",
                 format!(

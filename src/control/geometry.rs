@@ -56,6 +56,8 @@ pub enum GridError {
     EmptyArena,
     /// Fewer than 2 cells along an axis.
     TooFewCells,
+    /// More cells along an axis than a `u16` holds.
+    TooManyCells,
 }
 
 impl fmt::Display for GridError {
@@ -64,6 +66,7 @@ impl fmt::Display for GridError {
             GridError::NonFinite => "arena bounds must be finite numbers",
             GridError::EmptyArena => "the arena is empty (need xmin < xmax and ymin < ymax)",
             GridError::TooFewCells => "the grid needs at least 2 cells along each axis",
+            GridError::TooManyCells => "the grid has too many cells along an axis",
         })
     }
 }

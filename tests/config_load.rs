@@ -1,0 +1,320 @@
+//! Configuration: the example loads, a minimal file works, and every class of refusal names the
+//! key (and the line, and the file when loaded from one).
+
+use std::path::{Path, PathBuf};
+
+use apprentice::config::{Basis, Config, ConfigError, Method, Order, ProblemKind};
+
+fn example_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("config/apprentice.toml")
+}
+
+fn refuse(text: &str) -> ConfigError {
+    match Config::from_toml_str(text) {
+        Ok(c) => panic!("accepted {text:?} as {c:?}"),
+        Err(e) => e,
+    }
+}
+
+/// Refused with exactly one problem of `kind` at `key` (and `line`, if given).
+fn assert_refused(text: &str, kind: ProblemKind, key: &str, line: Option<usize>) -> ConfigError {
+    let e = refuse(text);
+    assert_eq!(e.problems().len(), 1, "{e}");
+    let p = e.first();
+    assert_eq!(p.kind, kind, "{e}");
+    assert_eq!(p.key.as_deref(), Some(key), "{e}");
+    if let Some(line) = line {
+        assert_eq!(p.line, Some(line), "{e}");
+    }
+    let shown = e.to_string();
+    assert!(shown.contains(key), "the message names the key: {shown}");
+    e
+}
+
+#[test]
+fn the_example_loads_without_warnings() {
+    let c = Config::load(&example_path()).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(c.stargazer.landmarks.len(), 4);
+    assert_eq!(c.stargazer.landmarks[2].id, 48);
+    assert_eq!(c.learning.order, Order::Auto);
+    assert_eq!(c.learning.method, Method::Lp);
+    assert!(c.warnings().is_empty(), "{:?}", c.warnings());
+    // Apart from the example landmarks, the example shows the defaults.
+    let mut d = Config::default();
+    d.stargazer.landmarks = c.stargazer.landmarks.clone();
+    assert_eq!(c, d, "config/apprentice.toml and the defaults differ");
+}
+
+#[test]
+fn an_empty_file_is_the_defaults() {
+    let c = Config::from_toml_str("").unwrap();
+    assert_eq!(c, Config::default());
+    assert_eq!(c.grid().unwrap().len(), 100);
+    assert_eq!(c.kobuki_stream_timeout().as_millis(), 100);
+    assert_eq!(c.teleop_params().deadman_timeout.as_millis(), 500);
+    assert!(c.mode_switch().is_none());
+    assert_eq!(c.warnings().len(), 1, "warns about the empty landmark map");
+}
+
+#[test]
+fn a_minimal_file_works() {
+    let c = Config::from_toml_str(
+        r#"
+        arena = { xmin = -2.0, ymin = -1.5, xmax = 4.0, ymax = 3.0 }
+        grid = { nx = 12, ny = 9 }
+        [[stargazer.landmarks]]
+        id = 24610
+        x = 0.0
+        y = 0.0
+        "#,
+    )
+    .unwrap();
+    let g = c.grid().unwrap();
+    assert_eq!((g.nx(), g.ny()), (12, 9));
+    assert_eq!(g.cell_width(), 0.5);
+    assert_eq!(c.stargazer.landmarks[0].yaw_deg, 0.0);
+    assert!(c.warnings().is_empty());
+}
+
+#[test]
+fn derived_parameters_convert_units() {
+    let c = Config::from_toml_str(
+        "[motion]\nheading_tolerance_deg = 9.0\nturn_in_place_deg = 45.0\n\
+         [buttons]\nmode_switch_input = 2\nmode_switch_active_high = false\n\
+         [teaching]\ndeadman_timeout_s = 0.25\n[diagnostics]\nstatus_rate_hz = 25\n",
+    )
+    .unwrap();
+    let p = c.executor_params();
+    assert!((p.heading_tolerance - 9f64.to_radians()).abs() < 1e-12);
+    assert!((p.turn_in_place_above - std::f64::consts::FRAC_PI_4).abs() < 1e-12);
+    assert_eq!(c.teleop_params().deadman_timeout.as_millis(), 250);
+    assert_eq!(c.status_period().as_millis(), 40);
+    let mut sw = c.mode_switch().expect("a switch on input 2");
+    assert_eq!(sw.update(0b100, std::time::Duration::ZERO), None);
+    assert_eq!(sw.is_on(), Some(false), "active low: input 2 high is off");
+}
+
+#[test]
+fn unknown_key() {
+    let e = assert_refused("[motion]\nmax_speed_mps = 0.3\nmax_sped_mps = 0.3\n", ProblemKind::UnknownKey, "motion.max_sped_mps", Some(3));
+    assert!(e.to_string().contains("unknown field `max_sped_mps`"), "{e}");
+}
+
+#[test]
+fn unknown_section() {
+    assert_refused("[moton]\nmax_speed_mps = 0.3\n", ProblemKind::UnknownKey, "moton", Some(1));
+}
+
+#[test]
+fn unknown_key_in_a_landmark() {
+    assert_refused(
+        "[[stargazer.landmarks]]\nid = 1\nx = 0\ny = 0\n\n[[stargazer.landmarks]]\nid = 2\nx = 0\ny = 0\nz = 2.4\n",
+        ProblemKind::UnknownKey,
+        "stargazer.landmarks[1].z",
+        Some(10),
+    );
+}
+
+#[test]
+fn wrong_type() {
+    let e = assert_refused("\n[motion]\nmax_speed_mps = \"fast\"\n", ProblemKind::WrongType, "motion.max_speed_mps", Some(3));
+    assert!(e.to_string().contains("invalid type"), "{e}");
+    assert_refused("[grid]\nnx = 2.5\n", ProblemKind::WrongType, "grid.nx", Some(2));
+    assert_refused("[buttons]\nenabled = 1\n", ProblemKind::WrongType, "buttons.enabled", Some(2));
+    assert_refused("motion = 3\n", ProblemKind::WrongType, "motion", Some(1));
+}
+
+#[test]
+fn invalid_value() {
+    assert_refused("[learning]\nbasis = \"fourier\"\n", ProblemKind::InvalidValue, "learning.basis", Some(2));
+    assert_refused("[learning]\norder = \"sometimes\"\n", ProblemKind::InvalidValue, "learning.order", Some(2));
+    assert_refused("[grid]\nny = -3\n", ProblemKind::InvalidValue, "grid.ny", Some(2));
+    assert_refused("[kobuki]\nbaud = 100000\n", ProblemKind::InvalidValue, "kobuki.baud", Some(2));
+    assert_refused("[logging]\nlevel = \"loud=&\"\n", ProblemKind::InvalidValue, "logging.level", Some(2));
+}
+
+#[test]
+fn missing_key() {
+    assert_refused("[[stargazer.landmarks]]\nx = 1.0\ny = 2.0\n", ProblemKind::MissingKey, "stargazer.landmarks[0].id", Some(1));
+}
+
+#[test]
+fn out_of_range() {
+    let e = assert_refused("[motion]\nmax_speed_mps = 1.5\n", ProblemKind::OutOfRange, "motion.max_speed_mps", Some(2));
+    assert!(e.to_string().contains("≤ 0.7"), "{e}");
+    assert_refused("[motion]\nmax_speed_mps = nan\n", ProblemKind::OutOfRange, "motion.max_speed_mps", Some(2));
+    assert_refused("[grid]\nnx = 1\n", ProblemKind::OutOfRange, "grid.nx", Some(2));
+    let e = assert_refused("[grid]\nnx = 70000\n", ProblemKind::OutOfRange, "grid.nx", Some(2));
+    assert!(e.to_string().contains("from 2 to 256"), "{e}");
+    assert_refused("[buttons]\nmode_switch_input = 300\n", ProblemKind::OutOfRange, "buttons.mode_switch_input", Some(2));
+    assert_refused("[learning]\ngamma = 1.0\n", ProblemKind::OutOfRange, "learning.gamma", Some(2));
+    assert_refused("[learning]\norder = 0\n", ProblemKind::OutOfRange, "learning.order", Some(2));
+    assert_refused("[teaching]\nflush_interval_s = 2.0\n", ProblemKind::OutOfRange, "teaching.flush_interval_s", Some(2));
+    assert_refused("[safety]\nkobuki_stream_timeout_ms = 20\n", ProblemKind::OutOfRange, "safety.kobuki_stream_timeout_ms", Some(2));
+    assert_refused("[diagnostics]\nstatus_rate_hz = 5\n", ProblemKind::OutOfRange, "diagnostics.status_rate_hz", Some(2));
+    assert_refused("[buttons]\nmode_switch_input = 4\n", ProblemKind::OutOfRange, "buttons.mode_switch_input", Some(2));
+    assert_refused("[stargazer]\nangle_sign = 0\n", ProblemKind::OutOfRange, "stargazer.angle_sign", Some(2));
+    assert_refused("[stargazer.mount]\nx = 2.0\n", ProblemKind::OutOfRange, "stargazer.mount.x", Some(2));
+    assert_refused("[[stargazer.landmarks]]\nid = 0\nx = 0\ny = 0\n", ProblemKind::OutOfRange, "stargazer.landmarks[0].id", Some(2));
+}
+
+#[test]
+fn inconsistent_values() {
+    let e = assert_refused("[arena]\nxmin = 3.0\nxmax = 1.0\n", ProblemKind::Inconsistent, "arena.xmax", Some(3));
+    assert!(e.to_string().contains("arena.xmin"), "names the other key too: {e}");
+    assert_refused(
+        "[motion]\nheading_tolerance_deg = 30\nturn_in_place_deg = 20\n",
+        ProblemKind::Inconsistent,
+        "motion.turn_in_place_deg",
+        Some(3),
+    );
+    assert_refused("[grid]\nnx = 5\nny = 4\n[learning]\norder = 6\n", ProblemKind::Inconsistent, "learning.order", Some(5));
+    assert_refused("[grid]\nnx = 100\n[motion]\narrival_tolerance_m = 0.03\n", ProblemKind::Inconsistent, "motion.arrival_tolerance_m", Some(4));
+    assert_refused("[localization]\nspeed_gate_mps = 0.2\n", ProblemKind::Inconsistent, "localization.speed_gate_mps", Some(2));
+    assert_refused("[serial]\nreconnect_initial_s = 10\nreconnect_max_s = 2\n", ProblemKind::Inconsistent, "serial.reconnect_max_s", Some(3));
+    assert_refused("[teaching]\nrecord_period_s = 1.0\nflush_interval_s = 0.5\n", ProblemKind::Inconsistent, "teaching.record_period_s", Some(2));
+    assert_refused("[stargazer]\nport = \"/dev/kobuki\"\n", ProblemKind::Inconsistent, "stargazer.port", Some(2));
+    assert_refused("[motion]\nmax_speed_mps = 0.05\nbackoff_speed_mps = 0.1\n", ProblemKind::Inconsistent, "motion.backoff_speed_mps", Some(3));
+    assert_refused("[arena]\nxmax = 0.5\n[grid]\nnx = 20\n", ProblemKind::Inconsistent, "grid.nx", Some(4));
+}
+
+#[test]
+fn duplicate_landmark_ids_name_both_entries() {
+    let e = assert_refused(
+        "[[stargazer.landmarks]]\nid = 48\nx = 0\ny = 0\n[[stargazer.landmarks]]\nid = 370\nx = 1\ny = 0\n\
+         [[stargazer.landmarks]]\nid = 48\nx = 2\ny = 0\n",
+        ProblemKind::Inconsistent,
+        "stargazer.landmarks[2].id",
+        Some(10),
+    );
+    assert!(e.to_string().contains("stargazer.landmarks[0]"), "{e}");
+}
+
+#[test]
+fn service_prefix_must_be_under_apprentice() {
+    for bad in ["robot/", "apprentice", "apprentice//x/", "apprentice/a b/", "/apprentice/"] {
+        assert_refused(
+            &format!("[diagnostics]\nservice_prefix = {bad:?}\n"),
+            ProblemKind::InvalidValue,
+            "diagnostics.service_prefix",
+            Some(2),
+        );
+    }
+    let c = Config::from_toml_str("[diagnostics]\nservice_prefix = \"apprentice/test-7/\"\n").unwrap();
+    assert_eq!(c.diagnostics.service_prefix, "apprentice/test-7/");
+}
+
+#[test]
+fn syntax_error_names_the_line() {
+    let e = refuse("[motion]\nmax_speed_mps = 0.3\n[teaching\n");
+    assert_eq!(e.first().kind, ProblemKind::Syntax);
+    assert_eq!(e.first().line, Some(3), "{e}");
+    let e = refuse("[grid]\nnx = 4\nnx = 5\n");
+    assert_eq!(e.first().line, Some(3), "duplicate key: {e}");
+    assert!(e.to_string().ends_with("duplicate key: `nx = 5`"), "quotes the line: {e}");
+}
+
+#[test]
+fn every_problem_is_reported_at_once() {
+    let e = refuse("[motion]\nmax_speed_mps = 2\nheading_gain = -1\n[learning]\ngamma = 3\n");
+    let keys: Vec<_> = e.problems().iter().filter_map(|p| p.key.as_deref()).collect();
+    assert_eq!(keys, ["motion.max_speed_mps", "motion.heading_gain", "learning.gamma"], "in file order");
+    assert_eq!(e.to_string().lines().count(), 3);
+}
+
+#[test]
+fn load_names_the_file_and_line() {
+    let dir = std::env::temp_dir().join(format!("apprentice-config-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, "[grid]\nnx = 4\n\n[motion]\nmax_speed_mps = 9\n").unwrap();
+    let e = Config::load(&path).unwrap_err();
+    assert_eq!(e.file(), Some(path.as_path()));
+    let shown = e.to_string();
+    assert!(shown.starts_with(&format!("{}:5:1: motion.max_speed_mps: 9 is out of range", path.display())), "{shown}");
+
+    let missing = dir.join("nope.toml");
+    let e = Config::load(&missing).unwrap_err();
+    assert_eq!(e.first().kind, ProblemKind::Io);
+    assert!(e.to_string().starts_with(&missing.display().to_string()), "{e}");
+
+    // A relative state directory is taken from the file's directory.
+    let good = dir.join("good.toml");
+    std::fs::write(&good, "[state]\ndir = \"state\"\n").unwrap();
+    assert_eq!(Config::load(&good).unwrap().state.dir, dir.join("state"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn hand_built_configurations_are_validated_too() {
+    let mut c = Config::default();
+    assert!(c.validate().is_ok());
+    c.motion.max_speed_mps = 3.0;
+    c.learning.basis = Basis::Indicator;
+    let e = c.validate().unwrap_err();
+    assert_eq!(e.first().key.as_deref(), Some("motion.max_speed_mps"));
+    assert_eq!(e.first().line, None);
+}
+
+#[test]
+fn warnings_for_the_suspicious_but_allowed() {
+    let c = Config::from_toml_str(
+        "[learning]\nbasis = \"indicator\"\norder = 4\n[[stargazer.landmarks]]\nid = 5\nx = 40\ny = 0\n",
+    )
+    .unwrap();
+    let w = c.warnings();
+    assert_eq!(w.len(), 2, "{w:?}");
+    assert!(w.iter().any(|s| s.contains("stargazer.landmarks[0]")));
+    assert!(w.iter().any(|s| s.contains("learning.order")));
+}
+
+/// Every key path of the configuration, from the defaults plus the keys that have none.
+fn all_keys() -> Vec<String> {
+    fn walk(t: &toml::Table, prefix: &str, out: &mut Vec<String>) {
+        for (k, v) in t {
+            let path = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+            match v {
+                toml::Value::Table(t) => walk(t, &path, out),
+                _ => out.push(path),
+            }
+        }
+    }
+    let text = toml::to_string(&Config::default()).unwrap();
+    let table: toml::Table = text.parse().unwrap();
+    let mut keys = Vec::new();
+    walk(&table, "", &mut keys);
+    keys.retain(|k| k != "stargazer.landmarks");
+    for k in [
+        "buttons.mode_switch_input",
+        "diagnostics.iceoryx2_config",
+        "stargazer.landmarks.id",
+        "stargazer.landmarks.x",
+        "stargazer.landmarks.y",
+        "stargazer.landmarks.yaw_deg",
+    ] {
+        keys.push(k.to_owned());
+    }
+    keys
+}
+
+#[test]
+fn every_key_is_documented_and_in_the_example() {
+    let keys = all_keys();
+    assert!(keys.len() > 60, "{keys:?}");
+    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/configuration.md")).unwrap();
+    let example = std::fs::read_to_string(example_path()).unwrap();
+    let mut missing = Vec::new();
+    for k in &keys {
+        if !doc.contains(&format!("`{k}`")) {
+            missing.push(format!("docs/configuration.md: {k}"));
+        }
+        let leaf = k.rsplit('.').next().unwrap();
+        if !example.lines().any(|l| {
+            let l = l.trim_start_matches(['#', ' ']);
+            l.starts_with(&format!("{leaf} =")) || l.contains(&format!(" {leaf} = "))
+        }) {
+            missing.push(format!("config/apprentice.toml: {k}"));
+        }
+    }
+    assert!(missing.is_empty(), "undocumented: {missing:#?}");
+}
