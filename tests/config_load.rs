@@ -96,13 +96,26 @@ fn derived_parameters_convert_units() {
 
 #[test]
 fn unknown_key() {
-    let e = assert_refused("[motion]\nmax_speed_mps = 0.3\nmax_sped_mps = 0.3\n", ProblemKind::UnknownKey, "motion.max_sped_mps", Some(3));
-    assert!(e.to_string().contains("unknown field `max_sped_mps`"), "{e}");
+    let e = assert_refused(
+        "[motion]\nmax_speed_mps = 0.3\nmax_sped_mps = 0.3\n",
+        ProblemKind::UnknownKey,
+        "motion.max_sped_mps",
+        Some(3),
+    );
+    assert!(
+        e.to_string().contains("unknown field `max_sped_mps`"),
+        "{e}"
+    );
 }
 
 #[test]
 fn unknown_section() {
-    assert_refused("[moton]\nmax_speed_mps = 0.3\n", ProblemKind::UnknownKey, "moton", Some(1));
+    assert_refused(
+        "[moton]\nmax_speed_mps = 0.3\n",
+        ProblemKind::UnknownKey,
+        "moton",
+        Some(1),
+    );
 }
 
 #[test]
@@ -117,65 +130,228 @@ fn unknown_key_in_a_landmark() {
 
 #[test]
 fn wrong_type() {
-    let e = assert_refused("\n[motion]\nmax_speed_mps = \"fast\"\n", ProblemKind::WrongType, "motion.max_speed_mps", Some(3));
+    let e = assert_refused(
+        "\n[motion]\nmax_speed_mps = \"fast\"\n",
+        ProblemKind::WrongType,
+        "motion.max_speed_mps",
+        Some(3),
+    );
     assert!(e.to_string().contains("invalid type"), "{e}");
-    assert_refused("[grid]\nnx = 2.5\n", ProblemKind::WrongType, "grid.nx", Some(2));
-    assert_refused("[buttons]\nenabled = 1\n", ProblemKind::WrongType, "buttons.enabled", Some(2));
+    assert_refused(
+        "[grid]\nnx = 2.5\n",
+        ProblemKind::WrongType,
+        "grid.nx",
+        Some(2),
+    );
+    assert_refused(
+        "[buttons]\nenabled = 1\n",
+        ProblemKind::WrongType,
+        "buttons.enabled",
+        Some(2),
+    );
     assert_refused("motion = 3\n", ProblemKind::WrongType, "motion", Some(1));
 }
 
 #[test]
 fn invalid_value() {
-    assert_refused("[learning]\nbasis = \"fourier\"\n", ProblemKind::InvalidValue, "learning.basis", Some(2));
-    assert_refused("[learning]\norder = \"sometimes\"\n", ProblemKind::InvalidValue, "learning.order", Some(2));
-    assert_refused("[grid]\nny = -3\n", ProblemKind::InvalidValue, "grid.ny", Some(2));
-    assert_refused("[kobuki]\nbaud = 100000\n", ProblemKind::InvalidValue, "kobuki.baud", Some(2));
-    assert_refused("[logging]\nlevel = \"loud=&\"\n", ProblemKind::InvalidValue, "logging.level", Some(2));
+    assert_refused(
+        "[learning]\nbasis = \"fourier\"\n",
+        ProblemKind::InvalidValue,
+        "learning.basis",
+        Some(2),
+    );
+    assert_refused(
+        "[learning]\norder = \"sometimes\"\n",
+        ProblemKind::InvalidValue,
+        "learning.order",
+        Some(2),
+    );
+    assert_refused(
+        "[grid]\nny = -3\n",
+        ProblemKind::InvalidValue,
+        "grid.ny",
+        Some(2),
+    );
+    assert_refused(
+        "[kobuki]\nbaud = 100000\n",
+        ProblemKind::InvalidValue,
+        "kobuki.baud",
+        Some(2),
+    );
+    assert_refused(
+        "[logging]\nlevel = \"loud=&\"\n",
+        ProblemKind::InvalidValue,
+        "logging.level",
+        Some(2),
+    );
 }
 
 #[test]
 fn missing_key() {
-    assert_refused("[[stargazer.landmarks]]\nx = 1.0\ny = 2.0\n", ProblemKind::MissingKey, "stargazer.landmarks[0].id", Some(1));
+    assert_refused(
+        "[[stargazer.landmarks]]\nx = 1.0\ny = 2.0\n",
+        ProblemKind::MissingKey,
+        "stargazer.landmarks[0].id",
+        Some(1),
+    );
 }
 
 #[test]
 fn out_of_range() {
-    let e = assert_refused("[motion]\nmax_speed_mps = 1.5\n", ProblemKind::OutOfRange, "motion.max_speed_mps", Some(2));
+    let e = assert_refused(
+        "[motion]\nmax_speed_mps = 1.5\n",
+        ProblemKind::OutOfRange,
+        "motion.max_speed_mps",
+        Some(2),
+    );
     assert!(e.to_string().contains("≤ 0.7"), "{e}");
-    assert_refused("[motion]\nmax_speed_mps = nan\n", ProblemKind::OutOfRange, "motion.max_speed_mps", Some(2));
-    assert_refused("[grid]\nnx = 1\n", ProblemKind::OutOfRange, "grid.nx", Some(2));
-    let e = assert_refused("[grid]\nnx = 70000\n", ProblemKind::OutOfRange, "grid.nx", Some(2));
+    assert_refused(
+        "[motion]\nmax_speed_mps = nan\n",
+        ProblemKind::OutOfRange,
+        "motion.max_speed_mps",
+        Some(2),
+    );
+    assert_refused(
+        "[grid]\nnx = 1\n",
+        ProblemKind::OutOfRange,
+        "grid.nx",
+        Some(2),
+    );
+    let e = assert_refused(
+        "[grid]\nnx = 70000\n",
+        ProblemKind::OutOfRange,
+        "grid.nx",
+        Some(2),
+    );
     assert!(e.to_string().contains("from 2 to 256"), "{e}");
-    assert_refused("[buttons]\nmode_switch_input = 300\n", ProblemKind::OutOfRange, "buttons.mode_switch_input", Some(2));
-    assert_refused("[learning]\ngamma = 1.0\n", ProblemKind::OutOfRange, "learning.gamma", Some(2));
-    assert_refused("[learning]\norder = 0\n", ProblemKind::OutOfRange, "learning.order", Some(2));
-    assert_refused("[teaching]\nflush_interval_s = 2.0\n", ProblemKind::OutOfRange, "teaching.flush_interval_s", Some(2));
-    assert_refused("[safety]\nkobuki_stream_timeout_ms = 20\n", ProblemKind::OutOfRange, "safety.kobuki_stream_timeout_ms", Some(2));
-    assert_refused("[diagnostics]\nstatus_rate_hz = 5\n", ProblemKind::OutOfRange, "diagnostics.status_rate_hz", Some(2));
-    assert_refused("[buttons]\nmode_switch_input = 4\n", ProblemKind::OutOfRange, "buttons.mode_switch_input", Some(2));
-    assert_refused("[stargazer]\nangle_sign = 0\n", ProblemKind::OutOfRange, "stargazer.angle_sign", Some(2));
-    assert_refused("[stargazer.mount]\nx = 2.0\n", ProblemKind::OutOfRange, "stargazer.mount.x", Some(2));
-    assert_refused("[[stargazer.landmarks]]\nid = 0\nx = 0\ny = 0\n", ProblemKind::OutOfRange, "stargazer.landmarks[0].id", Some(2));
+    assert_refused(
+        "[buttons]\nmode_switch_input = 300\n",
+        ProblemKind::OutOfRange,
+        "buttons.mode_switch_input",
+        Some(2),
+    );
+    assert_refused(
+        "[learning]\ngamma = 1.0\n",
+        ProblemKind::OutOfRange,
+        "learning.gamma",
+        Some(2),
+    );
+    assert_refused(
+        "[learning]\norder = 0\n",
+        ProblemKind::OutOfRange,
+        "learning.order",
+        Some(2),
+    );
+    assert_refused(
+        "[teaching]\nflush_interval_s = 2.0\n",
+        ProblemKind::OutOfRange,
+        "teaching.flush_interval_s",
+        Some(2),
+    );
+    assert_refused(
+        "[safety]\nkobuki_stream_timeout_ms = 20\n",
+        ProblemKind::OutOfRange,
+        "safety.kobuki_stream_timeout_ms",
+        Some(2),
+    );
+    assert_refused(
+        "[diagnostics]\nstatus_rate_hz = 5\n",
+        ProblemKind::OutOfRange,
+        "diagnostics.status_rate_hz",
+        Some(2),
+    );
+    assert_refused(
+        "[buttons]\nmode_switch_input = 4\n",
+        ProblemKind::OutOfRange,
+        "buttons.mode_switch_input",
+        Some(2),
+    );
+    assert_refused(
+        "[stargazer]\nangle_sign = 0\n",
+        ProblemKind::OutOfRange,
+        "stargazer.angle_sign",
+        Some(2),
+    );
+    assert_refused(
+        "[stargazer.mount]\nx = 2.0\n",
+        ProblemKind::OutOfRange,
+        "stargazer.mount.x",
+        Some(2),
+    );
+    assert_refused(
+        "[[stargazer.landmarks]]\nid = 0\nx = 0\ny = 0\n",
+        ProblemKind::OutOfRange,
+        "stargazer.landmarks[0].id",
+        Some(2),
+    );
 }
 
 #[test]
 fn inconsistent_values() {
-    let e = assert_refused("[arena]\nxmin = 3.0\nxmax = 1.0\n", ProblemKind::Inconsistent, "arena.xmax", Some(3));
-    assert!(e.to_string().contains("arena.xmin"), "names the other key too: {e}");
+    let e = assert_refused(
+        "[arena]\nxmin = 3.0\nxmax = 1.0\n",
+        ProblemKind::Inconsistent,
+        "arena.xmax",
+        Some(3),
+    );
+    assert!(
+        e.to_string().contains("arena.xmin"),
+        "names the other key too: {e}"
+    );
     assert_refused(
         "[motion]\nheading_tolerance_deg = 30\nturn_in_place_deg = 20\n",
         ProblemKind::Inconsistent,
         "motion.turn_in_place_deg",
         Some(3),
     );
-    assert_refused("[grid]\nnx = 5\nny = 4\n[learning]\norder = 6\n", ProblemKind::Inconsistent, "learning.order", Some(5));
-    assert_refused("[grid]\nnx = 100\n[motion]\narrival_tolerance_m = 0.03\n", ProblemKind::Inconsistent, "motion.arrival_tolerance_m", Some(4));
-    assert_refused("[localization]\nspeed_gate_mps = 0.2\n", ProblemKind::Inconsistent, "localization.speed_gate_mps", Some(2));
-    assert_refused("[serial]\nreconnect_initial_s = 10\nreconnect_max_s = 2\n", ProblemKind::Inconsistent, "serial.reconnect_max_s", Some(3));
-    assert_refused("[teaching]\nrecord_period_s = 1.0\nflush_interval_s = 0.5\n", ProblemKind::Inconsistent, "teaching.record_period_s", Some(2));
-    assert_refused("[stargazer]\nport = \"/dev/kobuki\"\n", ProblemKind::Inconsistent, "stargazer.port", Some(2));
-    assert_refused("[motion]\nmax_speed_mps = 0.05\nbackoff_speed_mps = 0.1\n", ProblemKind::Inconsistent, "motion.backoff_speed_mps", Some(3));
-    assert_refused("[arena]\nxmax = 0.5\n[grid]\nnx = 20\n", ProblemKind::Inconsistent, "grid.nx", Some(4));
+    assert_refused(
+        "[grid]\nnx = 5\nny = 4\n[learning]\norder = 6\n",
+        ProblemKind::Inconsistent,
+        "learning.order",
+        Some(5),
+    );
+    assert_refused(
+        "[grid]\nnx = 100\n[motion]\narrival_tolerance_m = 0.03\n",
+        ProblemKind::Inconsistent,
+        "motion.arrival_tolerance_m",
+        Some(4),
+    );
+    assert_refused(
+        "[localization]\nspeed_gate_mps = 0.2\n",
+        ProblemKind::Inconsistent,
+        "localization.speed_gate_mps",
+        Some(2),
+    );
+    assert_refused(
+        "[serial]\nreconnect_initial_s = 10\nreconnect_max_s = 2\n",
+        ProblemKind::Inconsistent,
+        "serial.reconnect_max_s",
+        Some(3),
+    );
+    assert_refused(
+        "[teaching]\nrecord_period_s = 1.0\nflush_interval_s = 0.5\n",
+        ProblemKind::Inconsistent,
+        "teaching.record_period_s",
+        Some(2),
+    );
+    assert_refused(
+        "[stargazer]\nport = \"/dev/kobuki\"\n",
+        ProblemKind::Inconsistent,
+        "stargazer.port",
+        Some(2),
+    );
+    assert_refused(
+        "[motion]\nmax_speed_mps = 0.05\nbackoff_speed_mps = 0.1\n",
+        ProblemKind::Inconsistent,
+        "motion.backoff_speed_mps",
+        Some(3),
+    );
+    assert_refused(
+        "[arena]\nxmax = 0.5\n[grid]\nnx = 20\n",
+        ProblemKind::Inconsistent,
+        "grid.nx",
+        Some(4),
+    );
 }
 
 #[test]
@@ -192,7 +368,13 @@ fn duplicate_landmark_ids_name_both_entries() {
 
 #[test]
 fn service_prefix_must_be_under_apprentice() {
-    for bad in ["robot/", "apprentice", "apprentice//x/", "apprentice/a b/", "/apprentice/"] {
+    for bad in [
+        "robot/",
+        "apprentice",
+        "apprentice//x/",
+        "apprentice/a b/",
+        "/apprentice/",
+    ] {
         assert_refused(
             &format!("[diagnostics]\nservice_prefix = {bad:?}\n"),
             ProblemKind::InvalidValue,
@@ -200,7 +382,8 @@ fn service_prefix_must_be_under_apprentice() {
             Some(2),
         );
     }
-    let c = Config::from_toml_str("[diagnostics]\nservice_prefix = \"apprentice/test-7/\"\n").unwrap();
+    let c =
+        Config::from_toml_str("[diagnostics]\nservice_prefix = \"apprentice/test-7/\"\n").unwrap();
     assert_eq!(c.diagnostics.service_prefix, "apprentice/test-7/");
 }
 
@@ -211,14 +394,29 @@ fn syntax_error_names_the_line() {
     assert_eq!(e.first().line, Some(3), "{e}");
     let e = refuse("[grid]\nnx = 4\nnx = 5\n");
     assert_eq!(e.first().line, Some(3), "duplicate key: {e}");
-    assert!(e.to_string().ends_with("duplicate key: `nx = 5`"), "quotes the line: {e}");
+    assert!(
+        e.to_string().ends_with("duplicate key: `nx = 5`"),
+        "quotes the line: {e}"
+    );
 }
 
 #[test]
 fn every_problem_is_reported_at_once() {
     let e = refuse("[motion]\nmax_speed_mps = 2\nheading_gain = -1\n[learning]\ngamma = 3\n");
-    let keys: Vec<_> = e.problems().iter().filter_map(|p| p.key.as_deref()).collect();
-    assert_eq!(keys, ["motion.max_speed_mps", "motion.heading_gain", "learning.gamma"], "in file order");
+    let keys: Vec<_> = e
+        .problems()
+        .iter()
+        .filter_map(|p| p.key.as_deref())
+        .collect();
+    assert_eq!(
+        keys,
+        [
+            "motion.max_speed_mps",
+            "motion.heading_gain",
+            "learning.gamma"
+        ],
+        "in file order"
+    );
     assert_eq!(e.to_string().lines().count(), 3);
 }
 
@@ -231,12 +429,21 @@ fn load_names_the_file_and_line() {
     let e = Config::load(&path).unwrap_err();
     assert_eq!(e.file(), Some(path.as_path()));
     let shown = e.to_string();
-    assert!(shown.starts_with(&format!("{}:5:1: motion.max_speed_mps: 9 is out of range", path.display())), "{shown}");
+    assert!(
+        shown.starts_with(&format!(
+            "{}:5:1: motion.max_speed_mps: 9 is out of range",
+            path.display()
+        )),
+        "{shown}"
+    );
 
     let missing = dir.join("nope.toml");
     let e = Config::load(&missing).unwrap_err();
     assert_eq!(e.first().kind, ProblemKind::Io);
-    assert!(e.to_string().starts_with(&missing.display().to_string()), "{e}");
+    assert!(
+        e.to_string().starts_with(&missing.display().to_string()),
+        "{e}"
+    );
 
     // A relative state directory is taken from the file's directory.
     let good = dir.join("good.toml");
@@ -272,7 +479,11 @@ fn warnings_for_the_suspicious_but_allowed() {
 fn all_keys() -> Vec<String> {
     fn walk(t: &toml::Table, prefix: &str, out: &mut Vec<String>) {
         for (k, v) in t {
-            let path = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+            let path = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
             match v {
                 toml::Value::Table(t) => walk(t, &path, out),
                 _ => out.push(path),
@@ -301,7 +512,10 @@ fn all_keys() -> Vec<String> {
 fn every_key_is_documented_and_in_the_example() {
     let keys = all_keys();
     assert!(keys.len() > 60, "{keys:?}");
-    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/configuration.md")).unwrap();
+    let doc = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/configuration.md"),
+    )
+    .unwrap();
     let example = std::fs::read_to_string(example_path()).unwrap();
     let mut missing = Vec::new();
     for k in &keys {

@@ -54,13 +54,27 @@ fn hot_path_steps_do_not_allocate() {
     let mut relay = TeleopRelay::new(teleop::Params::default());
     let mut buttons = ButtonEdges::new();
     let mut switch = ModeSwitch::new(1, true, Duration::from_millis(60));
-    let path: Vec<Cell> = (1..9).map(|c| Cell::new(c, 1)).chain((2..9).map(|r| Cell::new(8, r))).collect();
+    let path: Vec<Cell> = (1..9)
+        .map(|c| Cell::new(c, 1))
+        .chain((2..9).map(|r| Cell::new(8, r)))
+        .collect();
 
     let ((), n) = counted(|| {
         let mut t = Duration::ZERO;
         let frame = Duration::from_millis(20);
-        for h in [Hazard::KobukiStreamLost, Hazard::SerialLost(Device::Kobuki), Hazard::SerialLost(Device::StarGazer), Hazard::LocalisationLost] {
-            machine.step(Event::Hazard { hazard: h, active: false }, t);
+        for h in [
+            Hazard::KobukiStreamLost,
+            Hazard::SerialLost(Device::Kobuki),
+            Hazard::SerialLost(Device::StarGazer),
+            Hazard::LocalisationLost,
+        ] {
+            machine.step(
+                Event::Hazard {
+                    hazard: h,
+                    active: false,
+                },
+                t,
+            );
         }
         // Teach by teleop for a while, stop, learn, drive, bump, re-plan, arrive.
         for b in buttons.update(0) {
@@ -83,14 +97,33 @@ fn hot_path_steps_do_not_allocate() {
         let (mut x, mut y, mut th, mut odo) = (0.75, 0.75, 0.0f64, 0.0);
         for k in 0..3000 {
             t += frame;
-            let pose = PoseEstimate { x, y, theta: th, quality: 1.0, odometer: odo };
+            let pose = PoseEstimate {
+                x,
+                y,
+                theta: th,
+                quality: 1.0,
+                odometer: odo,
+            };
             if k == 300 {
-                machine.step(Event::Hazard { hazard: Hazard::Bumper, active: true }, t);
+                machine.step(
+                    Event::Hazard {
+                        hazard: Hazard::Bumper,
+                        active: true,
+                    },
+                    t,
+                );
                 exec.bump(&pose, t);
             }
             let out = exec.step(&pose, t);
-            if let Some(apprentice::control::executor::ExecEvent::BumpBlocked { cell }) = out.event {
-                machine.step(Event::Hazard { hazard: Hazard::Bumper, active: false }, t);
+            if let Some(apprentice::control::executor::ExecEvent::BumpBlocked { cell }) = out.event
+            {
+                machine.step(
+                    Event::Hazard {
+                        hazard: Hazard::Bumper,
+                        active: false,
+                    },
+                    t,
+                );
                 machine.step(Event::BumpBlocked { cell }, t);
                 exec.set_path(&path[3..]).unwrap_or(());
             }

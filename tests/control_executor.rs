@@ -65,11 +65,23 @@ struct Robot {
 
 impl Robot {
     fn new(x: f64, y: f64, theta: f64, delay_frames: usize) -> Self {
-        Self { x, y, theta, odometer: 0.0, delay: std::iter::repeat_n(Velocity::ZERO, delay_frames).collect() }
+        Self {
+            x,
+            y,
+            theta,
+            odometer: 0.0,
+            delay: std::iter::repeat_n(Velocity::ZERO, delay_frames).collect(),
+        }
     }
 
     fn pose(&self) -> PoseEstimate {
-        PoseEstimate { x: self.x, y: self.y, theta: self.theta, quality: 1.0, odometer: self.odometer }
+        PoseEstimate {
+            x: self.x,
+            y: self.y,
+            theta: self.theta,
+            quality: 1.0,
+            odometer: self.odometer,
+        }
     }
 
     fn apply(&mut self, cmd: Velocity) {
@@ -143,7 +155,13 @@ fn drive(path: &[Cell], start: (f64, f64, f64), delay_frames: usize, limit_s: f6
 }
 
 /// As [`drive`], with the pose estimate off by up to `noise_m` (and `noise_m`·5 rad) per frame.
-fn drive_noisy(path: &[Cell], start: (f64, f64, f64), delay_frames: usize, limit_s: f64, noise_m: f64) -> Trace {
+fn drive_noisy(
+    path: &[Cell],
+    start: (f64, f64, f64),
+    delay_frames: usize,
+    limit_s: f64,
+    noise_m: f64,
+) -> Trace {
     let mut noise = Noise(0x9E37_79B9_7F4A_7C15);
     let g = grid();
     let p = Params::default();
@@ -151,7 +169,14 @@ fn drive_noisy(path: &[Cell], start: (f64, f64, f64), delay_frames: usize, limit
     ex.set_path(path).unwrap();
     let mut robot = Robot::new(start.0, start.1, start.2, delay_frames);
     let mut prev = Velocity::ZERO;
-    let mut trace = Trace { max_off_line: 0.0, goal_events: 0, reached: vec![], max_outside: 0.0, time_s: 0.0, robot: Robot::new(0.0, 0.0, 0.0, 0) };
+    let mut trace = Trace {
+        max_off_line: 0.0,
+        goal_events: 0,
+        reached: vec![],
+        max_outside: 0.0,
+        time_s: 0.0,
+        robot: Robot::new(0.0, 0.0, 0.0, 0),
+    };
     let frames = (limit_s / DT) as u64;
     let mut settled = 0;
     for k in 0..frames {
@@ -163,9 +188,15 @@ fn drive_noisy(path: &[Cell], start: (f64, f64, f64), delay_frames: usize, limit
         let out = ex.step(&pose, now);
         let c = out.cmd;
         assert!(c.v.abs() <= p.max_speed + 1e-9, "speed {c:?} at {now:?}");
-        assert!(c.omega.abs() <= p.max_turn_rate + 1e-9, "turn rate {c:?} at {now:?}");
+        assert!(
+            c.omega.abs() <= p.max_turn_rate + 1e-9,
+            "turn rate {c:?} at {now:?}"
+        );
         if k > 0 {
-            assert!((c.v - prev.v).abs() <= p.max_accel * DT + 1e-9, "acceleration {prev:?} → {c:?} at {now:?}");
+            assert!(
+                (c.v - prev.v).abs() <= p.max_accel * DT + 1e-9,
+                "acceleration {prev:?} → {c:?} at {now:?}"
+            );
             assert!(
                 (c.omega - prev.omega).abs() <= p.max_angular_accel * DT + 1e-9,
                 "angular acceleration {prev:?} → {c:?} at {now:?}"
@@ -182,9 +213,13 @@ fn drive_noisy(path: &[Cell], start: (f64, f64, f64), delay_frames: usize, limit
         }
         assert!(!matches!(out.event, Some(ExecEvent::BumpBlocked { .. })));
         robot.apply(c);
-        trace.max_outside = trace.max_outside.max(outside_corridor(&g, path, robot.x, robot.y));
+        trace.max_outside = trace
+            .max_outside
+            .max(outside_corridor(&g, path, robot.x, robot.y));
         if trace.reached.iter().any(|&i| i >= 1) {
-            trace.max_off_line = trace.max_off_line.max(off_centre_line(&g, path, robot.x, robot.y));
+            trace.max_off_line = trace
+                .max_off_line
+                .max(off_centre_line(&g, path, robot.x, robot.y));
         }
         if trace.goal_events > 0 && c == Velocity::ZERO {
             settled += 1;
@@ -193,7 +228,13 @@ fn drive_noisy(path: &[Cell], start: (f64, f64, f64), delay_frames: usize, limit
             }
         }
     }
-    assert_eq!(ex.phase(), Phase::Arrived, "did not arrive in {limit_s} s; at ({:.3}, {:.3})", robot.x, robot.y);
+    assert_eq!(
+        ex.phase(),
+        Phase::Arrived,
+        "did not arrive in {limit_s} s; at ({:.3}, {:.3})",
+        robot.x,
+        robot.y
+    );
     trace.robot = robot;
     trace
 }
@@ -209,7 +250,11 @@ fn assert_arrived(path: &[Cell], t: &Trace, tolerance: f64) {
     );
     let mut sorted = t.reached.clone();
     sorted.dedup();
-    assert!(sorted.windows(2).all(|w| w[0] < w[1]), "progress only goes forward: {:?}", t.reached);
+    assert!(
+        sorted.windows(2).all(|w| w[0] < w[1]),
+        "progress only goes forward: {:?}",
+        t.reached
+    );
     assert_eq!(t.reached.last(), Some(&(path.len() - 1)));
 }
 
@@ -219,21 +264,45 @@ fn l_shaped_path() {
     let (x, y) = grid().centre(path[0]);
     let t = drive(&path, (x, y, 0.0), 0, 60.0);
     assert_arrived(&path, &t, Params::default().arrival_tolerance);
-    assert!(t.max_outside < 0.005, "left the corridor by {:.3} m", t.max_outside);
-    assert_eq!(t.reached, (0..path.len()).collect::<Vec<_>>(), "every cell reported once, in order");
-    assert!(t.max_off_line < 0.03, "strayed {:.3} m from the centre line", t.max_off_line);
+    assert!(
+        t.max_outside < 0.005,
+        "left the corridor by {:.3} m",
+        t.max_outside
+    );
+    assert_eq!(
+        t.reached,
+        (0..path.len()).collect::<Vec<_>>(),
+        "every cell reported once, in order"
+    );
+    assert!(
+        t.max_off_line < 0.03,
+        "strayed {:.3} m from the centre line",
+        t.max_off_line
+    );
     // 5 m at ≤ 0.25 m/s is 20 s; plus one turn and the ramps.
     assert!(t.time_s > 20.0 && t.time_s < 30.0, "took {} s", t.time_s);
 }
 
 #[test]
 fn u_turn() {
-    let path = chain(&[run((1, 2), (6, 2)), run((6, 2), (6, 3)), run((6, 3), (1, 3))]);
+    let path = chain(&[
+        run((1, 2), (6, 2)),
+        run((6, 2), (6, 3)),
+        run((6, 3), (1, 3)),
+    ]);
     let (x, y) = grid().centre(path[0]);
     let t = drive(&path, (x, y, 0.0), 0, 60.0);
     assert_arrived(&path, &t, Params::default().arrival_tolerance);
-    assert!(t.max_outside < 0.005, "left the corridor by {:.3} m", t.max_outside);
-    assert!(t.max_off_line < 0.03, "strayed {:.3} m from the centre line", t.max_off_line);
+    assert!(
+        t.max_outside < 0.005,
+        "left the corridor by {:.3} m",
+        t.max_outside
+    );
+    assert!(
+        t.max_off_line < 0.03,
+        "strayed {:.3} m from the centre line",
+        t.max_off_line
+    );
 }
 
 #[test]
@@ -243,17 +312,29 @@ fn starts_facing_away_from_the_path() {
     let (x, y) = grid().centre(path[0]);
     let t = drive(&path, (x, y, 0.0), 0, 60.0);
     assert_arrived(&path, &t, Params::default().arrival_tolerance);
-    assert!(t.max_outside < 0.005, "left the corridor by {:.3} m", t.max_outside);
+    assert!(
+        t.max_outside < 0.005,
+        "left the corridor by {:.3} m",
+        t.max_outside
+    );
 }
 
 #[test]
 fn starts_off_centre_and_misaligned() {
-    let path = chain(&[run((2, 2), (2, 5)), run((2, 5), (7, 5)), run((7, 5), (7, 8))]);
+    let path = chain(&[
+        run((2, 2), (2, 5)),
+        run((2, 5), (7, 5)),
+        run((7, 5), (7, 8)),
+    ]);
     // Cell (2,2) spans [1.0, 1.5] × [1.0, 1.5]: start near its south-east corner, facing
     // roughly south-west — away from the path.
     let t = drive(&path, (1.43, 1.08, -2.3), 0, 80.0);
     assert_arrived(&path, &t, Params::default().arrival_tolerance);
-    assert!(t.max_outside < 0.005, "left the corridor by {:.3} m", t.max_outside);
+    assert!(
+        t.max_outside < 0.005,
+        "left the corridor by {:.3} m",
+        t.max_outside
+    );
 }
 
 #[test]
@@ -278,8 +359,16 @@ fn l_shaped_path_with_a_noisy_pose() {
     let (x, y) = grid().centre(path[0]);
     let t = drive_noisy(&path, (x, y, 0.0), 0, 60.0, 0.02);
     assert_arrived(&path, &t, Params::default().arrival_tolerance + 0.02);
-    assert!(t.max_outside < 0.01, "left the corridor by {:.3} m", t.max_outside);
-    assert!(t.max_off_line < 0.08, "strayed {:.3} m from the centre line", t.max_off_line);
+    assert!(
+        t.max_outside < 0.01,
+        "left the corridor by {:.3} m",
+        t.max_outside
+    );
+    assert!(
+        t.max_off_line < 0.08,
+        "strayed {:.3} m from the centre line",
+        t.max_off_line
+    );
 }
 
 #[test]
@@ -289,7 +378,11 @@ fn l_shaped_path_with_actuation_delay() {
     let (x, y) = grid().centre(path[0]);
     let t = drive(&path, (x, y, 0.0), 5, 60.0);
     assert_arrived(&path, &t, 2.0 * Params::default().arrival_tolerance);
-    assert!(t.max_outside < 0.05, "left the corridor by {:.3} m", t.max_outside);
+    assert!(
+        t.max_outside < 0.05,
+        "left the corridor by {:.3} m",
+        t.max_outside
+    );
 }
 
 // ---------------------------------------------------------------- bumps and blocks
@@ -321,7 +414,10 @@ fn bump_stops_in_the_same_frame_backs_off_reports_and_holds() {
     let out = ex.step(&pose, now);
     assert_eq!(out.cmd, Velocity::ZERO, "stopped in the frame of the bump");
     assert_eq!(ex.phase(), Phase::BackingOff);
-    assert_eq!(ex.set_path(&cells(&[(3, 1), (3, 2)])), Err(PathError::BackingOff));
+    assert_eq!(
+        ex.set_path(&cells(&[(3, 1), (3, 2)])),
+        Err(PathError::BackingOff)
+    );
 
     let odo0 = robot.odometer;
     let mut blocked = None;
@@ -330,7 +426,11 @@ fn bump_stops_in_the_same_frame_backs_off_reports_and_holds() {
     let mut k = 1;
     while blocked.is_none() {
         let out = ex.step(&robot.pose(), now + Duration::from_millis(k * DT_MS));
-        assert!(out.cmd.v <= 0.0 && out.cmd.omega == 0.0, "straight back: {:?}", out.cmd);
+        assert!(
+            out.cmd.v <= 0.0 && out.cmd.omega == 0.0,
+            "straight back: {:?}",
+            out.cmd
+        );
         assert!(out.cmd.v >= -p.backoff_speed - 1e-9);
         assert!((out.cmd.v - prev.v).abs() <= p.max_accel * DT + 1e-9);
         prev = out.cmd;
@@ -343,7 +443,10 @@ fn bump_stops_in_the_same_frame_backs_off_reports_and_holds() {
         assert!(k < 500, "back-off never ended");
     }
     let backed = odo0 - robot.odometer;
-    assert!((backed - p.backoff_distance).abs() < 0.02, "backed off {backed:.3} m");
+    assert!(
+        (backed - p.backoff_distance).abs() < 0.02,
+        "backed off {backed:.3} m"
+    );
     // Contact point 0.2 m ahead of x = 1.9 is in cell (4,1).
     assert_eq!(blocked, Some(Some(Cell::new(4, 1))));
     assert_eq!(ex.phase(), Phase::AwaitingPath);
@@ -357,10 +460,14 @@ fn bump_stops_in_the_same_frame_backs_off_reports_and_holds() {
     // A new path from the current cell sets it going again.
     let here = grid().cell_of(robot.x, robot.y).unwrap();
     assert_eq!(here, Cell::new(3, 1));
-    ex.set_path(&cells(&[(3, 1), (3, 2), (4, 2), (5, 2)])).unwrap();
+    ex.set_path(&cells(&[(3, 1), (3, 2), (4, 2), (5, 2)]))
+        .unwrap();
     let mut moved = false;
     for j in 0..200 {
-        let out = ex.step(&robot.pose(), now + Duration::from_millis((k + 1500 + j) * DT_MS));
+        let out = ex.step(
+            &robot.pose(),
+            now + Duration::from_millis((k + 1500 + j) * DT_MS),
+        );
         robot.apply(out.cmd);
         moved |= out.cmd.omega.abs() > 0.1 || out.cmd.v > 0.05;
     }
@@ -434,7 +541,11 @@ fn stuck_back_off_ends_by_timeout() {
 #[test]
 fn block_of_the_cell_ahead_stops_and_holds_without_backing_off() {
     let (mut ex, mut robot, now, _) = drive_until(1.6); // in (3,1), heading for (4,1)
-    assert_eq!(ex.path()[ex.progress().target], Cell::new(4, 1), "driving into (4,1)");
+    assert_eq!(
+        ex.path()[ex.progress().target],
+        Cell::new(4, 1),
+        "driving into (4,1)"
+    );
     ex.block(Cell::new(4, 1));
     assert_eq!(ex.phase(), Phase::AwaitingPath);
     let p = Params::default();
@@ -442,13 +553,20 @@ fn block_of_the_cell_ahead_stops_and_holds_without_backing_off() {
     for k in 0..500 {
         let out = ex.step(&robot.pose(), now + Duration::from_millis(k * DT_MS));
         assert!(out.cmd.v >= 0.0, "no back-off");
-        assert!((out.cmd.v - prev.v).abs() <= p.max_accel * DT + 1e-9, "a controlled stop");
+        assert!(
+            (out.cmd.v - prev.v).abs() <= p.max_accel * DT + 1e-9,
+            "a controlled stop"
+        );
         assert_eq!(out.event, None);
         prev = out.cmd;
         robot.apply(out.cmd);
     }
     assert_eq!(ex.last_command(), Velocity::ZERO);
-    assert_eq!(grid().cell_of(robot.x, robot.y), Some(Cell::new(3, 1)), "stopped before the blocked cell");
+    assert_eq!(
+        grid().cell_of(robot.x, robot.y),
+        Some(Cell::new(3, 1)),
+        "stopped before the blocked cell"
+    );
 }
 
 #[test]
@@ -465,7 +583,10 @@ fn block_further_ahead_stops_before_it_and_does_not_report_the_goal() {
     assert_eq!(ex.phase(), Phase::AwaitingPath);
     let (cx, cy) = grid().centre(Cell::new(5, 1));
     let d = (robot.x - cx).hypot(robot.y - cy);
-    assert!(d < Params::default().arrival_tolerance, "held {d:.3} m from the centre of (5,1)");
+    assert!(
+        d < Params::default().arrival_tolerance,
+        "held {d:.3} m from the centre of (5,1)"
+    );
 }
 
 #[test]
@@ -526,7 +647,10 @@ fn stop_ramps_and_halt_is_immediate() {
     ex.stop();
     assert_eq!(ex.phase(), Phase::Idle);
     let out = ex.step(&robot.pose(), now);
-    assert!((out.cmd.v - (v0 - Params::default().max_accel * DT)).abs() < 1e-9, "ramps down");
+    assert!(
+        (out.cmd.v - (v0 - Params::default().max_accel * DT)).abs() < 1e-9,
+        "ramps down"
+    );
     ex.halt();
     let out = ex.step(&robot.pose(), now + Duration::from_millis(DT_MS));
     assert_eq!(out.cmd, Velocity::ZERO);
@@ -537,14 +661,40 @@ fn stop_ramps_and_halt_is_immediate() {
 fn bad_paths_are_refused() {
     let mut ex = Executor::new(Params::default(), grid());
     assert_eq!(ex.set_path(&[]), Err(PathError::Empty));
-    assert_eq!(ex.set_path(&cells(&[(1, 1), (2, 2)])), Err(PathError::NotContiguous { index: 1 }));
-    assert_eq!(ex.set_path(&cells(&[(1, 1), (1, 1)])), Err(PathError::NotContiguous { index: 1 }));
+    assert_eq!(
+        ex.set_path(&cells(&[(1, 1), (2, 2)])),
+        Err(PathError::NotContiguous { index: 1 })
+    );
+    assert_eq!(
+        ex.set_path(&cells(&[(1, 1), (1, 1)])),
+        Err(PathError::NotContiguous { index: 1 })
+    );
     assert_eq!(
         ex.set_path(&cells(&[(9, 1), (10, 1)])),
-        Err(PathError::OutsideGrid { index: 1, cell: Cell::new(10, 1) })
+        Err(PathError::OutsideGrid {
+            index: 1,
+            cell: Cell::new(10, 1)
+        })
     );
-    let long: Vec<Cell> = (0..101).map(|i| Cell::new(if (i / 10) % 2 == 0 { i % 10 } else { 9 - i % 10 }, i / 10)).collect();
-    assert_eq!(ex.set_path(&long), Err(PathError::TooLong { len: 101, capacity: 100 }));
+    let long: Vec<Cell> = (0..101)
+        .map(|i| {
+            Cell::new(
+                if (i / 10) % 2 == 0 {
+                    i % 10
+                } else {
+                    9 - i % 10
+                },
+                i / 10,
+            )
+        })
+        .collect();
+    assert_eq!(
+        ex.set_path(&long),
+        Err(PathError::TooLong {
+            len: 101,
+            capacity: 100
+        })
+    );
     assert_eq!(ex.phase(), Phase::Idle);
 }
 
@@ -552,7 +702,8 @@ fn bad_paths_are_refused() {
 fn replan_while_moving_keeps_the_velocity_continuous() {
     let (mut ex, mut robot, now, _) = drive_until(1.6);
     let v = ex.last_command();
-    ex.set_path(&cells(&[(3, 1), (4, 1), (4, 2), (4, 3)])).unwrap();
+    ex.set_path(&cells(&[(3, 1), (4, 1), (4, 2), (4, 3)]))
+        .unwrap();
     let out = ex.step(&robot.pose(), now);
     assert!((out.cmd.v - v.v).abs() <= Params::default().max_accel * DT + 1e-9);
     let mut goal = false;
@@ -591,7 +742,7 @@ mod random_paths {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+        #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
 
         /// Any path, any start pose inside its first cell: the goal is reached, the robot stays
         /// in the corridor and within the limits (checked by `drive`).
@@ -600,13 +751,28 @@ mod random_paths {
             start in (0u16..10, 0u16..10),
             moves in prop::collection::vec(any::<u8>(), 1..30),
             off in (-0.2f64..0.2, -0.2f64..0.2),
-            heading in -3.14f64..3.14,
+            heading in -std::f64::consts::PI..std::f64::consts::PI,
         ) {
             let path = walk(start, &moves);
             let (cx, cy) = grid().centre(path[0]);
             let t = drive(&path, (cx + off.0, cy + off.1, heading), 0, 200.0);
             assert_arrived(&path, &t, Params::default().arrival_tolerance);
             prop_assert!(t.max_outside < 0.01, "left the corridor by {:.3} m on {:?}", t.max_outside, path);
+        }
+
+        /// The same with 60 ms of actuation delay and ±1 cm / ±0.05 rad of pose noise.
+        #[test]
+        fn any_path_with_delay_and_noise(
+            start in (0u16..10, 0u16..10),
+            moves in prop::collection::vec(any::<u8>(), 1..30),
+            off in (-0.2f64..0.2, -0.2f64..0.2),
+            heading in -std::f64::consts::PI..std::f64::consts::PI,
+        ) {
+            let path = walk(start, &moves);
+            let (cx, cy) = grid().centre(path[0]);
+            let t = drive_noisy(&path, (cx + off.0, cy + off.1, heading), 3, 200.0, 0.01);
+            assert_arrived(&path, &t, Params::default().arrival_tolerance + 0.02);
+            prop_assert!(t.max_outside < 0.05, "left the corridor by {:.3} m on {:?}", t.max_outside, path);
         }
     }
 }

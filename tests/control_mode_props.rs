@@ -68,7 +68,10 @@ fn event() -> impl Strategy<Value = Event> {
 }
 
 fn is_operator_reset(e: &Event) -> bool {
-    matches!(e, Event::Command(Command::Reset) | Event::Button(Button::B0))
+    matches!(
+        e,
+        Event::Command(Command::Reset) | Event::Button(Button::B0)
+    )
 }
 
 proptest! {
@@ -130,8 +133,11 @@ proptest! {
 #[test]
 fn generated_sequences_cover_every_mode() {
     use proptest::strategy::ValueTree;
-    use proptest::test_runner::{Config, TestRng, TestRunner, RngAlgorithm};
-    let mut runner = TestRunner::new_with_rng(Config::default(), TestRng::from_seed(RngAlgorithm::ChaCha, &[7; 32]));
+    use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+    let mut runner = TestRunner::new_with_rng(
+        Config::default(),
+        TestRng::from_seed(RngAlgorithm::ChaCha, &[7; 32]),
+    );
     let strategy = prop::collection::vec(event(), 150);
     let mut seen = std::collections::BTreeSet::new();
     let mut resets = 0;

@@ -42,7 +42,13 @@ fn ev(m: &mut ModeMachine, e: Event) {
 fn idle() -> ModeMachine {
     let mut m = ModeMachine::new(NX, NY, t(0));
     for h in LINKS {
-        ev(&mut m, Event::Hazard { hazard: h, active: false });
+        ev(
+            &mut m,
+            Event::Hazard {
+                hazard: h,
+                active: false,
+            },
+        );
     }
     ev(&mut m, Event::Command(Command::Block(P)));
     assert_eq!(m.mode(), Mode::Idle);
@@ -94,7 +100,13 @@ fn idle_unknown_links() -> ModeMachine {
 
 fn idle_lost_localisation() -> ModeMachine {
     let mut m = idle();
-    ev(&mut m, Event::Hazard { hazard: Hazard::LocalisationLost, active: true });
+    ev(
+        &mut m,
+        Event::Hazard {
+            hazard: Hazard::LocalisationLost,
+            active: true,
+        },
+    );
     m
 }
 
@@ -118,7 +130,13 @@ fn learning_with_model() -> ModeMachine {
 
 fn driving_bumped() -> ModeMachine {
     let mut m = driving();
-    ev(&mut m, Event::Hazard { hazard: Hazard::Bumper, active: true });
+    ev(
+        &mut m,
+        Event::Hazard {
+            hazard: Hazard::Bumper,
+            active: true,
+        },
+    );
     m
 }
 
@@ -139,7 +157,13 @@ fn halted_then_b2() -> ModeMachine {
 /// Halted by a cliff that is still there; B2 acknowledged.
 fn halted_cliff() -> ModeMachine {
     let mut m = ready();
-    ev(&mut m, Event::Hazard { hazard: Hazard::Cliff, active: true });
+    ev(
+        &mut m,
+        Event::Hazard {
+            hazard: Hazard::Cliff,
+            active: true,
+        },
+    );
     ev(&mut m, Event::Button(B2));
     m
 }
@@ -147,7 +171,13 @@ fn halted_cliff() -> ModeMachine {
 /// Halted by lost localisation while driving, still lost.
 fn halted_localisation() -> ModeMachine {
     let mut m = driving();
-    ev(&mut m, Event::Hazard { hazard: Hazard::LocalisationLost, active: true });
+    ev(
+        &mut m,
+        Event::Hazard {
+            hazard: Hazard::LocalisationLost,
+            active: true,
+        },
+    );
     m
 }
 
@@ -261,13 +291,47 @@ fn event(name: &str) -> Event {
 }
 
 const EVENTS: [&str; 41] = [
-    "b0", "b1", "b2", "switch_on", "switch_off", "teach", "stop", "auto", "halt", "reset",
-    "block", "block_blocked", "block_outside", "unblock", "unblock_free", "unblock_outside",
-    "load", "bumper_on", "bumper_off", "cliff_on", "cliff_off", "drop_on", "drop_off",
-    "stream_lost", "stream_back", "kobuki_serial_lost", "kobuki_serial_back",
-    "stargazer_serial_lost", "stargazer_serial_back", "localisation_lost", "localisation_back",
-    "learn_ok", "learn_failed", "model_ok", "model_failed", "goal", "plan_failed",
-    "bump_blocked", "bump_blocked_known", "bump_blocked_none", "bump_blocked_outside",
+    "b0",
+    "b1",
+    "b2",
+    "switch_on",
+    "switch_off",
+    "teach",
+    "stop",
+    "auto",
+    "halt",
+    "reset",
+    "block",
+    "block_blocked",
+    "block_outside",
+    "unblock",
+    "unblock_free",
+    "unblock_outside",
+    "load",
+    "bumper_on",
+    "bumper_off",
+    "cliff_on",
+    "cliff_off",
+    "drop_on",
+    "drop_off",
+    "stream_lost",
+    "stream_back",
+    "kobuki_serial_lost",
+    "kobuki_serial_back",
+    "stargazer_serial_lost",
+    "stargazer_serial_back",
+    "localisation_lost",
+    "localisation_back",
+    "learn_ok",
+    "learn_failed",
+    "model_ok",
+    "model_failed",
+    "goal",
+    "plan_failed",
+    "bump_blocked",
+    "bump_blocked_known",
+    "bump_blocked_none",
+    "bump_blocked_outside",
 ];
 
 // ---------------------------------------------------------------- expected actions
@@ -290,11 +354,19 @@ const CTL: Source = Source::Ctl;
 const SW: Source = Source::Switch;
 
 fn ok(source: Source, command: Command) -> Action {
-    Action::Reply(Reply { source, command, outcome: Ok(()) })
+    Action::Reply(Reply {
+        source,
+        command,
+        outcome: Ok(()),
+    })
 }
 
 fn no(source: Source, command: Command, why: Reject) -> Action {
-    Action::Reply(Reply { source, command, outcome: Err(why) })
+    Action::Reply(Reply {
+        source,
+        command,
+        outcome: Err(why),
+    })
 }
 
 fn mc(from: Mode, to: Mode) -> Action {
@@ -319,7 +391,12 @@ fn refused(src: Source, cmd: Command, why: Reject) -> Vec<Action> {
 }
 
 fn start_teach(src: Source, from: Mode) -> Vec<Action> {
-    vec![ok(src, Command::Teach), Action::StartRecording, snd(Sound::TeachStart), mc(from, T)]
+    vec![
+        ok(src, Command::Teach),
+        Action::StartRecording,
+        snd(Sound::TeachStart),
+        mc(from, T),
+    ]
 }
 
 fn end_teach(src: Source) -> Vec<Action> {
@@ -334,7 +411,12 @@ fn end_teach(src: Source) -> Vec<Action> {
 }
 
 fn start_drive(src: Source) -> Vec<Action> {
-    vec![ok(src, Command::Auto), Action::StartDriving, snd(Sound::DriveStart), mc(R, D)]
+    vec![
+        ok(src, Command::Auto),
+        Action::StartDriving,
+        snd(Sound::DriveStart),
+        mc(R, D),
+    ]
 }
 
 /// The halt sequence after the (optional) leading actions.
@@ -358,7 +440,11 @@ fn hazard_halt(h: Hazard, from: Mode) -> Vec<Action> {
 }
 
 fn block_ok(replan: bool) -> Vec<Action> {
-    let mut v = vec![ok(CTL, Command::Block(N)), Action::MarkBlocked(N), pubn(Notice::CellBlocked(N))];
+    let mut v = vec![
+        ok(CTL, Command::Block(N)),
+        Action::MarkBlocked(N),
+        pubn(Notice::CellBlocked(N)),
+    ];
     if replan {
         v.push(Action::Replan);
     }
@@ -366,7 +452,11 @@ fn block_ok(replan: bool) -> Vec<Action> {
 }
 
 fn unblock_ok(replan: bool) -> Vec<Action> {
-    let mut v = vec![ok(CTL, Command::Unblock(P)), Action::Unblock(P), pubn(Notice::CellUnblocked(P))];
+    let mut v = vec![
+        ok(CTL, Command::Unblock(P)),
+        Action::Unblock(P),
+        pubn(Notice::CellUnblocked(P)),
+    ];
     if replan {
         v.push(Action::Replan);
     }
@@ -374,7 +464,10 @@ fn unblock_ok(replan: bool) -> Vec<Action> {
 }
 
 fn adopt_loaded() -> Vec<Action> {
-    vec![Action::AdoptModel(ModelSource::Loaded), pubn(Notice::ModelAdopted(ModelSource::Loaded))]
+    vec![
+        Action::AdoptModel(ModelSource::Loaded),
+        pubn(Notice::ModelAdopted(ModelSource::Loaded)),
+    ]
 }
 
 fn load_failed() -> Vec<Action> {
@@ -387,19 +480,44 @@ type Row = (&'static str, &'static str, Mode, Vec<Action>);
 fn cell_rows(s: &'static str, m: Mode, driving: bool) -> Vec<Row> {
     vec![
         (s, "block", m, block_ok(driving)),
-        (s, "block_blocked", m, vec![no(CTL, Command::Block(P), Reject::AlreadyBlocked(P))]),
-        (s, "block_outside", m, vec![no(CTL, Command::Block(O), Reject::OutsideGrid(O))]),
+        (
+            s,
+            "block_blocked",
+            m,
+            vec![no(CTL, Command::Block(P), Reject::AlreadyBlocked(P))],
+        ),
+        (
+            s,
+            "block_outside",
+            m,
+            vec![no(CTL, Command::Block(O), Reject::OutsideGrid(O))],
+        ),
         (s, "unblock", m, unblock_ok(driving)),
-        (s, "unblock_free", m, vec![no(CTL, Command::Unblock(N), Reject::NotBlocked(N))]),
-        (s, "unblock_outside", m, vec![no(CTL, Command::Unblock(O), Reject::OutsideGrid(O))]),
+        (
+            s,
+            "unblock_free",
+            m,
+            vec![no(CTL, Command::Unblock(N), Reject::NotBlocked(N))],
+        ),
+        (
+            s,
+            "unblock_outside",
+            m,
+            vec![no(CTL, Command::Unblock(O), Reject::OutsideGrid(O))],
+        ),
     ]
 }
 
 /// Hazard-cleared events when the hazard is not active: repeats, no actions.
 fn quiet_clears(s: &'static str, m: Mode) -> Vec<Row> {
     [
-        "bumper_off", "cliff_off", "drop_off", "stream_back", "kobuki_serial_back",
-        "stargazer_serial_back", "localisation_back",
+        "bumper_off",
+        "cliff_off",
+        "drop_off",
+        "stream_back",
+        "kobuki_serial_back",
+        "stargazer_serial_back",
+        "localisation_back",
     ]
     .into_iter()
     .map(|e| (s, e, m, vec![]))
@@ -412,7 +530,11 @@ fn stale(s: &'static str, m: Mode, events: &[&'static str]) -> Vec<Row> {
 }
 
 const DRIVE_ONLY: [&str; 6] = [
-    "goal", "plan_failed", "bump_blocked", "bump_blocked_known", "bump_blocked_none",
+    "goal",
+    "plan_failed",
+    "bump_blocked",
+    "bump_blocked_known",
+    "bump_blocked_none",
     "bump_blocked_outside",
 ];
 
@@ -439,8 +561,18 @@ fn rows() -> Vec<Row> {
         (s, "drop_on", h_of(DROP), hazard_halt(DROP, I)),
         (s, "stream_lost", h_of(STREAM), hazard_halt(STREAM, I)),
         (s, "kobuki_serial_lost", h_of(SER_K), hazard_halt(SER_K, I)),
-        (s, "stargazer_serial_lost", h_of(SER_S), hazard_halt(SER_S, I)),
-        (s, "localisation_lost", I, vec![pubn(Notice::HazardRaised(LOC))]),
+        (
+            s,
+            "stargazer_serial_lost",
+            h_of(SER_S),
+            hazard_halt(SER_S, I),
+        ),
+        (
+            s,
+            "localisation_lost",
+            I,
+            vec![pubn(Notice::HazardRaised(LOC))],
+        ),
         (s, "learn_ok", I, vec![]),
         (s, "learn_failed", I, vec![]),
         (s, "model_ok", R, [adopt_loaded(), vec![mc(I, R)]].concat()),
@@ -469,8 +601,18 @@ fn rows() -> Vec<Row> {
         (s, "drop_on", h_of(DROP), hazard_halt(DROP, R)),
         (s, "stream_lost", h_of(STREAM), hazard_halt(STREAM, R)),
         (s, "kobuki_serial_lost", h_of(SER_K), hazard_halt(SER_K, R)),
-        (s, "stargazer_serial_lost", h_of(SER_S), hazard_halt(SER_S, R)),
-        (s, "localisation_lost", R, vec![pubn(Notice::HazardRaised(LOC))]),
+        (
+            s,
+            "stargazer_serial_lost",
+            h_of(SER_S),
+            hazard_halt(SER_S, R),
+        ),
+        (
+            s,
+            "localisation_lost",
+            R,
+            vec![pubn(Notice::HazardRaised(LOC))],
+        ),
         (s, "learn_ok", R, vec![]),
         (s, "learn_failed", R, vec![]),
         (s, "model_ok", R, adopt_loaded()),
@@ -486,9 +628,19 @@ fn rows() -> Vec<Row> {
         (s, "b0", L, end_teach(btn(B0))),
         (s, "b1", T, refused(btn(B1), C::Auto, Reject::Busy(T))),
         (s, "b2", H_OP, halt_cmd(btn(B2), T)),
-        (s, "switch_on", T, refused(SW, C::Teach, Reject::AlreadyTeaching)),
+        (
+            s,
+            "switch_on",
+            T,
+            refused(SW, C::Teach, Reject::AlreadyTeaching),
+        ),
         (s, "switch_off", L, end_teach(SW)),
-        (s, "teach", T, vec![no(CTL, C::Teach, Reject::AlreadyTeaching)]),
+        (
+            s,
+            "teach",
+            T,
+            vec![no(CTL, C::Teach, Reject::AlreadyTeaching)],
+        ),
         (s, "stop", L, end_teach(CTL)),
         (s, "auto", T, vec![no(CTL, C::Auto, Reject::Busy(T))]),
         (s, "halt", H_OP, halt_cmd(CTL, T)),
@@ -499,7 +651,12 @@ fn rows() -> Vec<Row> {
         (s, "drop_on", h_of(DROP), hazard_halt(DROP, T)),
         (s, "stream_lost", h_of(STREAM), hazard_halt(STREAM, T)),
         (s, "kobuki_serial_lost", h_of(SER_K), hazard_halt(SER_K, T)),
-        (s, "stargazer_serial_lost", h_of(SER_S), hazard_halt(SER_S, T)),
+        (
+            s,
+            "stargazer_serial_lost",
+            h_of(SER_S),
+            hazard_halt(SER_S, T),
+        ),
         (s, "localisation_lost", h_of(LOC), hazard_halt(LOC, T)),
         (s, "learn_ok", T, vec![]),
         (s, "learn_failed", T, vec![]),
@@ -519,7 +676,12 @@ fn rows() -> Vec<Row> {
         (s, "switch_on", L, refused(SW, C::Teach, Reject::Busy(L))),
         (s, "switch_off", L, vec![]),
         (s, "teach", L, vec![no(CTL, C::Teach, Reject::Busy(L))]),
-        (s, "stop", L, vec![no(CTL, C::Stop, Reject::LearningNotCancellable)]),
+        (
+            s,
+            "stop",
+            L,
+            vec![no(CTL, C::Stop, Reject::LearningNotCancellable)],
+        ),
         (s, "auto", L, vec![no(CTL, C::Auto, Reject::Busy(L))]),
         (s, "halt", H_OP, halt_cmd(CTL, L)),
         (s, "reset", L, vec![no(CTL, C::Reset, Reject::NotHalted)]),
@@ -529,8 +691,18 @@ fn rows() -> Vec<Row> {
         (s, "drop_on", h_of(DROP), hazard_halt(DROP, L)),
         (s, "stream_lost", h_of(STREAM), hazard_halt(STREAM, L)),
         (s, "kobuki_serial_lost", h_of(SER_K), hazard_halt(SER_K, L)),
-        (s, "stargazer_serial_lost", h_of(SER_S), hazard_halt(SER_S, L)),
-        (s, "localisation_lost", L, vec![pubn(Notice::HazardRaised(LOC))]),
+        (
+            s,
+            "stargazer_serial_lost",
+            h_of(SER_S),
+            hazard_halt(SER_S, L),
+        ),
+        (
+            s,
+            "localisation_lost",
+            L,
+            vec![pubn(Notice::HazardRaised(LOC))],
+        ),
         (
             s,
             "learn_ok",
@@ -546,7 +718,11 @@ fn rows() -> Vec<Row> {
             s,
             "learn_failed",
             I,
-            vec![pubn(Notice::LearningFailed(LearnFailure::NotReproduced)), ERR, mc(L, I)],
+            vec![
+                pubn(Notice::LearningFailed(LearnFailure::NotReproduced)),
+                ERR,
+                mc(L, I),
+            ],
         ),
         (s, "model_ok", L, adopt_loaded()),
         (s, "model_failed", L, load_failed()),
@@ -569,12 +745,22 @@ fn rows() -> Vec<Row> {
         (s, "halt", H_OP, halt_cmd(CTL, D)),
         (s, "reset", D, vec![no(CTL, C::Reset, Reject::NotHalted)]),
         (s, "load", D, vec![no(CTL, C::LoadModel, Reject::Busy(D))]),
-        (s, "bumper_on", D, vec![pubn(Notice::HazardRaised(BUMP)), Action::Bump]),
+        (
+            s,
+            "bumper_on",
+            D,
+            vec![pubn(Notice::HazardRaised(BUMP)), Action::Bump],
+        ),
         (s, "cliff_on", h_of(CLIFF), hazard_halt(CLIFF, D)),
         (s, "drop_on", h_of(DROP), hazard_halt(DROP, D)),
         (s, "stream_lost", h_of(STREAM), hazard_halt(STREAM, D)),
         (s, "kobuki_serial_lost", h_of(SER_K), hazard_halt(SER_K, D)),
-        (s, "stargazer_serial_lost", h_of(SER_S), hazard_halt(SER_S, D)),
+        (
+            s,
+            "stargazer_serial_lost",
+            h_of(SER_S),
+            hazard_halt(SER_S, D),
+        ),
         (s, "localisation_lost", h_of(LOC), hazard_halt(LOC, D)),
         (s, "learn_ok", D, vec![]),
         (s, "learn_failed", D, vec![]),
@@ -584,19 +770,32 @@ fn rows() -> Vec<Row> {
             s,
             "goal",
             R,
-            vec![STOP_SOFT, snd(Sound::GoalReached), pubn(Notice::GoalReached), mc(D, R)],
+            vec![
+                STOP_SOFT,
+                snd(Sound::GoalReached),
+                pubn(Notice::GoalReached),
+                mc(D, R),
+            ],
         ),
         (
             s,
             "plan_failed",
             Mode::Halted(HaltReason::NoPath(PlanFailure::Unreachable)),
-            halting(vec![], D, Mode::Halted(HaltReason::NoPath(PlanFailure::Unreachable))),
+            halting(
+                vec![],
+                D,
+                Mode::Halted(HaltReason::NoPath(PlanFailure::Unreachable)),
+            ),
         ),
         (
             s,
             "bump_blocked",
             D,
-            vec![Action::MarkBlocked(N), pubn(Notice::CellBlocked(N)), Action::Replan],
+            vec![
+                Action::MarkBlocked(N),
+                pubn(Notice::CellBlocked(N)),
+                Action::Replan,
+            ],
         ),
         (s, "bump_blocked_known", D, vec![Action::Replan]),
         (
@@ -619,7 +818,12 @@ fn rows() -> Vec<Row> {
     let s = "halted";
     let busy = Reject::Busy(H_OP);
     v.extend([
-        (s, "b0", H_OP, refused(btn(B0), C::Reset, Reject::NeedAcknowledge)),
+        (
+            s,
+            "b0",
+            H_OP,
+            refused(btn(B0), C::Reset, Reject::NeedAcknowledge),
+        ),
         (s, "b1", H_OP, refused(btn(B1), C::Auto, busy)),
         (s, "b2", H_OP, vec![ok(btn(B2), C::Halt)]),
         (s, "switch_on", H_OP, refused(SW, C::Teach, busy)),
@@ -628,8 +832,18 @@ fn rows() -> Vec<Row> {
         (s, "stop", H_OP, vec![no(CTL, C::Stop, busy)]),
         (s, "auto", H_OP, vec![no(CTL, C::Auto, busy)]),
         (s, "halt", H_OP, vec![ok(CTL, C::Halt)]),
-        (s, "reset", R, vec![ok(CTL, C::Reset), snd(Sound::Reset), mc(H_OP, R)]),
-        (s, "load", H_OP, vec![ok(CTL, C::LoadModel), Action::LoadModel]),
+        (
+            s,
+            "reset",
+            R,
+            vec![ok(CTL, C::Reset), snd(Sound::Reset), mc(H_OP, R)],
+        ),
+        (
+            s,
+            "load",
+            H_OP,
+            vec![ok(CTL, C::LoadModel), Action::LoadModel],
+        ),
         (s, "learn_ok", H_OP, vec![]),
         (s, "learn_failed", H_OP, vec![]),
         (s, "model_ok", H_OP, adopt_loaded()),
@@ -655,44 +869,142 @@ fn rows() -> Vec<Row> {
     let h_loc = h_of(LOC);
     v.extend([
         // Nothing starts before the hardware has been reported healthy.
-        ("idle_unknown_links", "teach", I, vec![no(CTL, C::Teach, Reject::Hazard(STREAM))]),
-        ("idle_unknown_links", "b0", I, refused(btn(B0), C::Teach, Reject::Hazard(STREAM))),
+        (
+            "idle_unknown_links",
+            "teach",
+            I,
+            vec![no(CTL, C::Teach, Reject::Hazard(STREAM))],
+        ),
+        (
+            "idle_unknown_links",
+            "b0",
+            I,
+            refused(btn(B0), C::Teach, Reject::Hazard(STREAM)),
+        ),
         // ... and the first report of a link that was never up is not a new hazard.
         ("idle_unknown_links", "stream_lost", I, vec![]),
-        ("idle_unknown_links", "stream_back", I, vec![pubn(Notice::HazardCleared(STREAM))]),
-        ("idle_lost_localisation", "teach", I, vec![no(CTL, C::Teach, Reject::Hazard(LOC))]),
-        ("idle_lost_localisation", "localisation_back", I, vec![pubn(Notice::HazardCleared(LOC))]),
+        (
+            "idle_unknown_links",
+            "stream_back",
+            I,
+            vec![pubn(Notice::HazardCleared(STREAM))],
+        ),
+        (
+            "idle_lost_localisation",
+            "teach",
+            I,
+            vec![no(CTL, C::Teach, Reject::Hazard(LOC))],
+        ),
+        (
+            "idle_lost_localisation",
+            "localisation_back",
+            I,
+            vec![pubn(Notice::HazardCleared(LOC))],
+        ),
         ("idle_lost_localisation", "localisation_lost", I, vec![]),
         // While a load is under way, nothing starts that it could swap the model under.
-        ("ready_loading", "auto", R, vec![no(CTL, C::Auto, Reject::LoadInProgress)]),
-        ("ready_loading", "b0", R, refused(btn(B0), C::Teach, Reject::LoadInProgress)),
-        ("ready_loading", "load", R, vec![no(CTL, C::LoadModel, Reject::LoadInProgress)]),
+        (
+            "ready_loading",
+            "auto",
+            R,
+            vec![no(CTL, C::Auto, Reject::LoadInProgress)],
+        ),
+        (
+            "ready_loading",
+            "b0",
+            R,
+            refused(btn(B0), C::Teach, Reject::LoadInProgress),
+        ),
+        (
+            "ready_loading",
+            "load",
+            R,
+            vec![no(CTL, C::LoadModel, Reject::LoadInProgress)],
+        ),
         ("ready_loading", "model_failed", R, load_failed()),
-        ("halted_loading", "load", H_OP, vec![no(CTL, C::LoadModel, Reject::LoadInProgress)]),
+        (
+            "halted_loading",
+            "load",
+            H_OP,
+            vec![no(CTL, C::LoadModel, Reject::LoadInProgress)],
+        ),
         // Teaching with an earlier model: a failed run falls back to it.
         ("teaching_with_model", "b0", L, end_teach(btn(B0))),
         (
             "learning_with_model",
             "learn_failed",
             R,
-            vec![pubn(Notice::LearningFailed(LearnFailure::NotReproduced)), ERR, mc(L, R)],
+            vec![
+                pubn(Notice::LearningFailed(LearnFailure::NotReproduced)),
+                ERR,
+                mc(L, R),
+            ],
         ),
         // A held bumper is one bump.
         ("driving_bumped", "bumper_on", D, vec![]),
-        ("driving_bumped", "bumper_off", D, vec![pubn(Notice::HazardCleared(BUMP))]),
-        ("driving_bumped", "bump_blocked", D, vec![Action::MarkBlocked(N), pubn(Notice::CellBlocked(N)), Action::Replan]),
+        (
+            "driving_bumped",
+            "bumper_off",
+            D,
+            vec![pubn(Notice::HazardCleared(BUMP))],
+        ),
+        (
+            "driving_bumped",
+            "bump_blocked",
+            D,
+            vec![
+                Action::MarkBlocked(N),
+                pubn(Notice::CellBlocked(N)),
+                Action::Replan,
+            ],
+        ),
         // B2 acknowledges (the halting press counts), then B0 resets.
-        ("halted_by_b2", "b0", R, vec![ok(btn(B0), C::Reset), snd(Sound::Reset), mc(H_OP, R)]),
-        ("halted_then_b2", "b0", R, vec![ok(btn(B0), C::Reset), snd(Sound::Reset), mc(H_OP, R)]),
+        (
+            "halted_by_b2",
+            "b0",
+            R,
+            vec![ok(btn(B0), C::Reset), snd(Sound::Reset), mc(H_OP, R)],
+        ),
+        (
+            "halted_then_b2",
+            "b0",
+            R,
+            vec![ok(btn(B0), C::Reset), snd(Sound::Reset), mc(H_OP, R)],
+        ),
         // A reset is refused while the cause lasts.
-        ("halted_cliff", "b0", h_cliff, refused(btn(B0), C::Reset, Reject::CausePersists(CLIFF))),
-        ("halted_cliff", "reset", h_cliff, vec![no(CTL, C::Reset, Reject::CausePersists(CLIFF))]),
+        (
+            "halted_cliff",
+            "b0",
+            h_cliff,
+            refused(btn(B0), C::Reset, Reject::CausePersists(CLIFF)),
+        ),
+        (
+            "halted_cliff",
+            "reset",
+            h_cliff,
+            vec![no(CTL, C::Reset, Reject::CausePersists(CLIFF))],
+        ),
         ("halted_cliff", "cliff_on", h_cliff, vec![]),
-        ("halted_cliff", "cliff_off", h_cliff, vec![pubn(Notice::HazardCleared(CLIFF))]),
+        (
+            "halted_cliff",
+            "cliff_off",
+            h_cliff,
+            vec![pubn(Notice::HazardCleared(CLIFF))],
+        ),
         // Lost localisation does not hold the robot in Halted (Ready never moves by itself) …
-        ("halted_localisation", "reset", R, vec![ok(CTL, C::Reset), snd(Sound::Reset), mc(h_loc, R)]),
+        (
+            "halted_localisation",
+            "reset",
+            R,
+            vec![ok(CTL, C::Reset), snd(Sound::Reset), mc(h_loc, R)],
+        ),
         // A learning run goes on while halted; a reset returns to it, its result is kept.
-        ("halted_learning", "reset", L, vec![ok(CTL, C::Reset), snd(Sound::Reset), mc(H_OP, L)]),
+        (
+            "halted_learning",
+            "reset",
+            L,
+            vec![ok(CTL, C::Reset), snd(Sound::Reset), mc(H_OP, L)],
+        ),
         (
             "halted_learning",
             "learn_ok",
@@ -707,9 +1019,17 @@ fn rows() -> Vec<Row> {
             "halted_learning",
             "learn_failed",
             H_OP,
-            vec![pubn(Notice::LearningFailed(LearnFailure::NotReproduced)), ERR],
+            vec![
+                pubn(Notice::LearningFailed(LearnFailure::NotReproduced)),
+                ERR,
+            ],
         ),
-        ("halted_no_model", "reset", I, vec![ok(CTL, C::Reset), snd(Sound::Reset), mc(H_OP, I)]),
+        (
+            "halted_no_model",
+            "reset",
+            I,
+            vec![ok(CTL, C::Reset), snd(Sound::Reset), mc(H_OP, I)],
+        ),
     ]);
     v
 }
@@ -732,7 +1052,12 @@ fn every_row_holds() {
             ));
         }
     }
-    assert!(failures.is_empty(), "{} rows fail:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} rows fail:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 #[test]
@@ -764,7 +1089,10 @@ fn every_command_gets_exactly_one_reply() {
             _ => false,
         };
         let (_, acts) = run(s, e);
-        let replies = acts.iter().filter(|a| matches!(a, Action::Reply(_))).count();
+        let replies = acts
+            .iter()
+            .filter(|a| matches!(a, Action::Reply(_)))
+            .count();
         assert_eq!(replies, usize::from(is_command), "{s} + {e}: {acts:?}");
     }
 }
@@ -777,9 +1105,17 @@ fn blocked_set_follows_the_commands_and_bumps() {
     assert!(m.is_blocked(N));
     m.step(event("unblock"), t(3));
     assert!(!m.is_blocked(P));
-    m.step(Event::BumpBlocked { cell: Some(Cell::new(0, 0)) }, t(4));
+    m.step(
+        Event::BumpBlocked {
+            cell: Some(Cell::new(0, 0)),
+        },
+        t(4),
+    );
     assert!(m.is_blocked(Cell::new(0, 0)));
-    assert_eq!(m.blocked().iter().collect::<Vec<_>>(), vec![Cell::new(0, 0), N]);
+    assert_eq!(
+        m.blocked().iter().collect::<Vec<_>>(),
+        vec![Cell::new(0, 0), N]
+    );
 }
 
 #[test]
@@ -793,10 +1129,22 @@ fn mode_entry_time_is_recorded() {
 
 #[test]
 fn rejections_read_well() {
-    assert_eq!(Reject::NoModel.to_string(), "no model: teach a route first or load a model");
+    assert_eq!(
+        Reject::NoModel.to_string(),
+        "no model: teach a route first or load a model"
+    );
     assert_eq!(Reject::Busy(D).to_string(), "not possible while driving");
-    assert_eq!(Reject::Busy(h_of(DROP)).to_string(), "halted (wheel dropped): reset first");
-    assert_eq!(Reject::CausePersists(CLIFF).to_string(), "cannot reset: cliff detected");
-    assert_eq!(Reject::OutsideGrid(O).to_string(), "cell 10,0 is outside the grid");
+    assert_eq!(
+        Reject::Busy(h_of(DROP)).to_string(),
+        "halted (wheel dropped): reset first"
+    );
+    assert_eq!(
+        Reject::CausePersists(CLIFF).to_string(),
+        "cannot reset: cliff detected"
+    );
+    assert_eq!(
+        Reject::OutsideGrid(O).to_string(),
+        "cell 10,0 is outside the grid"
+    );
     assert_eq!(Reject::NeedAcknowledge.code(), "need_acknowledge");
 }

@@ -51,7 +51,10 @@ pub struct ConfigError {
 impl ConfigError {
     pub(crate) fn new(problems: Vec<Problem>) -> Self {
         debug_assert!(!problems.is_empty());
-        Self { file: None, problems }
+        Self {
+            file: None,
+            problems,
+        }
     }
 
     pub(crate) fn io(path: &Path, err: &std::io::Error) -> Self {
@@ -172,7 +175,11 @@ impl<'a> KeyIndex<'a> {
     /// Where `path` is written (its key), as 1-based line and column.
     pub(crate) fn position_of(&self, path: &str) -> Option<(usize, usize)> {
         let e = self.entries.iter().find(|e| e.path == path)?;
-        let start = if e.key.is_empty() { e.value.start } else { e.key.start };
+        let start = if e.key.is_empty() {
+            e.value.start
+        } else {
+            e.key.start
+        };
         Some(self.line_col(start))
     }
 
@@ -186,7 +193,10 @@ impl<'a> KeyIndex<'a> {
         let before = self.text.get(..offset).unwrap_or("");
         let line = before.matches('\n').count() + 1;
         let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-        let column = self.text.get(line_start..offset).map_or(1, |s| s.chars().count() + 1);
+        let column = self
+            .text
+            .get(line_start..offset)
+            .map_or(1, |s| s.chars().count() + 1);
         (line, column)
     }
 }

@@ -17,8 +17,8 @@ use std::time::Duration;
 pub use error::{ConfigError, Problem, ProblemKind};
 pub use schema::{
     ArenaConfig, Basis, ButtonsConfig, Config, DiagnosticsConfig, GridConfig, LandmarkConfig,
-    LearningConfig, LocalizationConfig, LogTarget, LoggingConfig, Method, MotionConfig, MountConfig,
-    Order, SafetyConfig, SerialConfig, SerialPortConfig, StarGazerConfig, StateConfig,
+    LearningConfig, LocalizationConfig, LogTarget, LoggingConfig, Method, MotionConfig,
+    MountConfig, Order, SafetyConfig, SerialConfig, SerialPortConfig, StarGazerConfig, StateConfig,
     TeachingConfig,
 };
 pub use validate::{KOBUKI_MAX_SPEED, KOBUKI_MAX_TURN_RATE};
@@ -44,7 +44,12 @@ impl Config {
     pub fn from_toml_str(text: &str) -> Result<Config, ConfigError> {
         let doc = match toml::de::DeTable::parse(text) {
             Ok(doc) => doc,
-            Err(e) => return Err(ConfigError::new(vec![problem_from_toml(&e, &KeyIndex::empty(text))])),
+            Err(e) => {
+                return Err(ConfigError::new(vec![problem_from_toml(
+                    &e,
+                    &KeyIndex::empty(text),
+                )]));
+            }
         };
         let index = KeyIndex::new(text, doc.get_ref());
         let config: Config = serde::Deserialize::deserialize(toml::de::Deserializer::from(doc))
@@ -71,7 +76,11 @@ impl Config {
         for (i, l) in self.stargazer.landmarks.iter().enumerate() {
             // A landmark covers ~1.5 m around itself; much further out it cannot see the arena.
             let margin = 3.0;
-            if l.x < a.xmin - margin || l.x > a.xmax + margin || l.y < a.ymin - margin || l.y > a.ymax + margin {
+            if l.x < a.xmin - margin
+                || l.x > a.xmax + margin
+                || l.y < a.ymin - margin
+                || l.y > a.ymax + margin
+            {
                 w.push(format!(
                     "stargazer.landmarks[{i}] (ID {}) at ({}, {}) is more than {margin} m outside the arena",
                     l.id, l.x, l.y
@@ -87,7 +96,11 @@ impl Config {
     /// Validates a configuration built or changed in code (a loaded one already is).
     pub fn validate(&self) -> Result<(), ConfigError> {
         let problems = validate::validate(self, &KeyIndex::empty(""));
-        if problems.is_empty() { Ok(()) } else { Err(ConfigError::new(problems)) }
+        if problems.is_empty() {
+            Ok(())
+        } else {
+            Err(ConfigError::new(problems))
+        }
     }
 
     /// The arena grid. Never fails for a validated configuration.
@@ -136,7 +149,11 @@ impl Config {
     pub fn mode_switch(&self) -> Option<ModeSwitch> {
         let b = &self.buttons;
         let bit = u8::try_from(b.mode_switch_input.filter(|_| b.enabled)?).ok()?;
-        Some(ModeSwitch::new(bit, b.mode_switch_active_high, Duration::from_millis(b.mode_switch_debounce_ms)))
+        Some(ModeSwitch::new(
+            bit,
+            b.mode_switch_active_high,
+            Duration::from_millis(b.mode_switch_debounce_ms),
+        ))
     }
 
     pub fn kobuki_stream_timeout(&self) -> Duration {
@@ -157,7 +174,10 @@ impl Config {
 
     /// Serial reconnect delays: first and longest.
     pub fn reconnect_backoff(&self) -> (Duration, Duration) {
-        (secs(self.serial.reconnect_initial_s), secs(self.serial.reconnect_max_s))
+        (
+            secs(self.serial.reconnect_initial_s),
+            secs(self.serial.reconnect_max_s),
+        )
     }
 
     /// Interval between status publications.
@@ -187,7 +207,10 @@ fn problem_from_toml(e: &toml::de::Error, index: &KeyIndex<'_>) -> Problem {
         ProblemKind::Syntax
     };
     let span = e.span();
-    let mut key = span.as_ref().and_then(|s| index.path_at(s)).map(str::to_owned);
+    let mut key = span
+        .as_ref()
+        .and_then(|s| index.path_at(s))
+        .map(str::to_owned);
     if kind == ProblemKind::MissingKey {
         // The span is the table that lacks the field: name the field itself.
         if let Some(field) = message.split('`').nth(1) {

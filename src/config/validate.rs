@@ -7,7 +7,9 @@ use super::error::{KeyIndex, Problem, ProblemKind};
 use super::schema::{Config, Order};
 
 /// Baud rates a Linux serial port (and an FTDI adapter) accepts.
-const BAUDS: [u32; 8] = [9_600, 19_200, 38_400, 57_600, 115_200, 230_400, 460_800, 921_600];
+const BAUDS: [u32; 8] = [
+    9_600, 19_200, 38_400, 57_600, 115_200, 230_400, 460_800, 921_600,
+];
 
 /// The Kobuki's speed limit (reference: 0.7 m/s, 180°/s).
 pub const KOBUKI_MAX_SPEED: f64 = 0.7;
@@ -60,13 +62,21 @@ impl Checker<'_> {
             B::I(h) => format!("≤ {h}"),
             B::X(h) => format!("< {h}"),
         };
-        let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+        let unit = if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {unit}")
+        };
         let what = if v.is_finite() {
             format!("{v} is out of range")
         } else {
             format!("{v} is not a finite number")
         };
-        self.fail(key, ProblemKind::OutOfRange, format!("{what}: must be {lo_s} and {hi_s}{unit}"));
+        self.fail(
+            key,
+            ProblemKind::OutOfRange,
+            format!("{what}: must be {lo_s} and {hi_s}{unit}"),
+        );
         false
     }
 
@@ -74,7 +84,11 @@ impl Checker<'_> {
         if (lo..=hi).contains(&v) {
             return true;
         }
-        let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+        let unit = if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {unit}")
+        };
         self.fail(
             key,
             ProblemKind::OutOfRange,
@@ -103,7 +117,8 @@ pub(crate) fn validate(c: &Config, index: &KeyIndex<'_>) -> Vec<Problem> {
     teaching(c, &mut k);
     rest(c, &mut k);
     // In file order; problems about keys left at their default come last.
-    k.problems.sort_by_key(|p| (p.line.is_none(), p.line, p.column));
+    k.problems
+        .sort_by_key(|p| (p.line.is_none(), p.line, p.column));
     k.problems
 }
 
@@ -113,13 +128,19 @@ fn ports(c: &Config, k: &mut Checker<'_>) {
         ("stargazer", &c.stargazer.port, c.stargazer.baud),
     ] {
         if port.as_os_str().is_empty() {
-            k.fail(&format!("{name}.port"), ProblemKind::InvalidValue, "must not be empty".into());
+            k.fail(
+                &format!("{name}.port"),
+                ProblemKind::InvalidValue,
+                "must not be empty".into(),
+            );
         }
         if !BAUDS.contains(&baud) {
             k.fail(
                 &format!("{name}.baud"),
                 ProblemKind::InvalidValue,
-                format!("{baud} is not a standard baud rate (one of {BAUDS:?}; both devices use 115200)"),
+                format!(
+                    "{baud} is not a standard baud rate (one of {BAUDS:?}; both devices use 115200)"
+                ),
             );
         }
     }
@@ -130,8 +151,20 @@ fn ports(c: &Config, k: &mut Checker<'_>) {
         );
     }
     let s = &c.serial;
-    let a = k.range("serial.reconnect_initial_s", s.reconnect_initial_s, B::I(0.01), B::I(60.0), "s");
-    let b = k.range("serial.reconnect_max_s", s.reconnect_max_s, B::I(0.01), B::I(600.0), "s");
+    let a = k.range(
+        "serial.reconnect_initial_s",
+        s.reconnect_initial_s,
+        B::I(0.01),
+        B::I(60.0),
+        "s",
+    );
+    let b = k.range(
+        "serial.reconnect_max_s",
+        s.reconnect_max_s,
+        B::I(0.01),
+        B::I(600.0),
+        "s",
+    );
     if a && b && s.reconnect_initial_s > s.reconnect_max_s {
         k.inconsistent(
             "serial.reconnect_max_s",
@@ -154,16 +187,29 @@ fn stargazer(c: &Config, k: &mut Checker<'_>) {
     }
     k.range("stargazer.mount.x", sg.mount.x, B::I(-1.0), B::I(1.0), "m");
     k.range("stargazer.mount.y", sg.mount.y, B::I(-1.0), B::I(1.0), "m");
-    k.range("stargazer.mount.yaw_deg", sg.mount.yaw_deg, B::I(-180.0), B::I(180.0), "°");
+    k.range(
+        "stargazer.mount.yaw_deg",
+        sg.mount.yaw_deg,
+        B::I(-180.0),
+        B::I(180.0),
+        "°",
+    );
     let mut seen: HashMap<u32, usize> = HashMap::new();
     for (i, l) in sg.landmarks.iter().enumerate() {
         let key = |f: &str| format!("stargazer.landmarks[{i}].{f}");
         if l.id == 0 {
-            k.fail(&key("id"), ProblemKind::OutOfRange, "0 is not a landmark ID: must be ≥ 1".into());
+            k.fail(
+                &key("id"),
+                ProblemKind::OutOfRange,
+                "0 is not a landmark ID: must be ≥ 1".into(),
+            );
         } else if let Some(first) = seen.insert(l.id, i) {
             k.inconsistent(
                 &key("id"),
-                format!("landmark ID {} appears twice (also stargazer.landmarks[{first}])", l.id),
+                format!(
+                    "landmark ID {} appears twice (also stargazer.landmarks[{first}])",
+                    l.id
+                ),
             );
             seen.insert(l.id, first);
         }
@@ -184,19 +230,37 @@ fn arena_and_grid(c: &Config, k: &mut Checker<'_>) {
     ] {
         finite &= k.range(key, v, B::I(-1000.0), B::I(1000.0), "m");
     }
-    let nx = k.int("grid.nx", u64::from(c.grid.nx), 2, MAX_CELLS_PER_AXIS, "cells");
-    let ny = k.int("grid.ny", u64::from(c.grid.ny), 2, MAX_CELLS_PER_AXIS, "cells");
+    let nx = k.int(
+        "grid.nx",
+        u64::from(c.grid.nx),
+        2,
+        MAX_CELLS_PER_AXIS,
+        "cells",
+    );
+    let ny = k.int(
+        "grid.ny",
+        u64::from(c.grid.ny),
+        2,
+        MAX_CELLS_PER_AXIS,
+        "cells",
+    );
     if !finite {
         return;
     }
     let mut nonempty = true;
     if a.xmax <= a.xmin {
         nonempty = false;
-        k.inconsistent("arena.xmax", format!("{} must be greater than arena.xmin ({})", a.xmax, a.xmin));
+        k.inconsistent(
+            "arena.xmax",
+            format!("{} must be greater than arena.xmin ({})", a.xmax, a.xmin),
+        );
     }
     if a.ymax <= a.ymin {
         nonempty = false;
-        k.inconsistent("arena.ymax", format!("{} must be greater than arena.ymin ({})", a.ymax, a.ymin));
+        k.inconsistent(
+            "arena.ymax",
+            format!("{} must be greater than arena.ymin ({})", a.ymax, a.ymin),
+        );
     }
     if nonempty && nx && ny {
         let w = (a.xmax - a.xmin) / f64::from(c.grid.nx);
@@ -220,9 +284,27 @@ const MIN_CELL: f64 = 0.05;
 
 fn localization(c: &Config, k: &mut Checker<'_>) {
     let l = &c.localization;
-    k.int("localization.distrust_after_id_change", u64::from(l.distrust_after_id_change), 0, 50, "frames");
-    k.int("localization.distrust_after_dead_zone", u64::from(l.distrust_after_dead_zone), 0, 50, "frames");
-    if k.range("localization.speed_gate_mps", l.speed_gate_mps, B::X(0.0), B::I(10.0), "m/s") {
+    k.int(
+        "localization.distrust_after_id_change",
+        u64::from(l.distrust_after_id_change),
+        0,
+        50,
+        "frames",
+    );
+    k.int(
+        "localization.distrust_after_dead_zone",
+        u64::from(l.distrust_after_dead_zone),
+        0,
+        50,
+        "frames",
+    );
+    if k.range(
+        "localization.speed_gate_mps",
+        l.speed_gate_mps,
+        B::X(0.0),
+        B::I(10.0),
+        "m/s",
+    ) {
         let fastest = c.motion.max_speed_mps.max(c.teaching.teleop_max_speed_mps);
         // Only against speed limits that are valid themselves (else that is the problem).
         if fastest <= KOBUKI_MAX_SPEED && l.speed_gate_mps <= fastest {
@@ -236,40 +318,93 @@ fn localization(c: &Config, k: &mut Checker<'_>) {
             );
         }
     }
-    k.range("localization.odometry_gate_m", l.odometry_gate_m, B::X(0.0), B::I(10.0), "m");
-    k.range("localization.odometry_gate_deg", l.odometry_gate_deg, B::X(0.0), B::I(180.0), "°");
-    k.range("localization.lost_timeout_s", l.lost_timeout_s, B::I(0.1), B::I(60.0), "s");
+    k.range(
+        "localization.odometry_gate_m",
+        l.odometry_gate_m,
+        B::X(0.0),
+        B::I(10.0),
+        "m",
+    );
+    k.range(
+        "localization.odometry_gate_deg",
+        l.odometry_gate_deg,
+        B::X(0.0),
+        B::I(180.0),
+        "°",
+    );
+    k.range(
+        "localization.lost_timeout_s",
+        l.lost_timeout_s,
+        B::I(0.1),
+        B::I(60.0),
+        "s",
+    );
 }
 
 fn learning(c: &Config, k: &mut Checker<'_>) {
     let l = &c.learning;
     k.range("learning.gamma", l.gamma, B::X(0.0), B::X(1.0), "");
     k.int("learning.max_order", u64::from(l.max_order), 2, 20, "");
-    k.int("learning.max_iterations", u64::from(l.max_iterations), 1, 100_000, "");
-    if let Order::Fixed(n) = l.order {
-        if k.int("learning.order", u64::from(n), 1, 20, "") {
-            let cells = c.grid.nx.min(c.grid.ny);
-            if n > cells {
-                k.inconsistent(
-                    "learning.order",
-                    format!(
-                        "order {n} needs at least {n} cells along each axis, the grid is {}×{}",
-                        c.grid.nx, c.grid.ny
-                    ),
-                );
-            }
+    k.int(
+        "learning.max_iterations",
+        u64::from(l.max_iterations),
+        1,
+        100_000,
+        "",
+    );
+    if let Order::Fixed(n) = l.order
+        && k.int("learning.order", u64::from(n), 1, 20, "")
+    {
+        let cells = c.grid.nx.min(c.grid.ny);
+        if n > cells {
+            k.inconsistent(
+                "learning.order",
+                format!(
+                    "order {n} needs at least {n} cells along each axis, the grid is {}×{}",
+                    c.grid.nx, c.grid.ny
+                ),
+            );
         }
     }
 }
 
 fn motion(c: &Config, k: &mut Checker<'_>) {
     let m = &c.motion;
-    let speed = k.range("motion.max_speed_mps", m.max_speed_mps, B::X(0.0), B::I(KOBUKI_MAX_SPEED), "m/s (the Kobuki's limit)");
-    k.range("motion.max_turn_rate_radps", m.max_turn_rate_radps, B::X(0.0), B::I(KOBUKI_MAX_TURN_RATE), "rad/s (the Kobuki's 180°/s)");
-    k.range("motion.max_accel_mps2", m.max_accel_mps2, B::X(0.0), B::I(5.0), "m/s²");
-    k.range("motion.max_angular_accel_radps2", m.max_angular_accel_radps2, B::X(0.0), B::I(20.0), "rad/s²");
-    if k.range("motion.arrival_tolerance_m", m.arrival_tolerance_m, B::X(0.0), B::I(0.5), "m")
-        && c.arena.xmax > c.arena.xmin
+    let speed = k.range(
+        "motion.max_speed_mps",
+        m.max_speed_mps,
+        B::X(0.0),
+        B::I(KOBUKI_MAX_SPEED),
+        "m/s (the Kobuki's limit)",
+    );
+    k.range(
+        "motion.max_turn_rate_radps",
+        m.max_turn_rate_radps,
+        B::X(0.0),
+        B::I(KOBUKI_MAX_TURN_RATE),
+        "rad/s (the Kobuki's 180°/s)",
+    );
+    k.range(
+        "motion.max_accel_mps2",
+        m.max_accel_mps2,
+        B::X(0.0),
+        B::I(5.0),
+        "m/s²",
+    );
+    k.range(
+        "motion.max_angular_accel_radps2",
+        m.max_angular_accel_radps2,
+        B::X(0.0),
+        B::I(20.0),
+        "rad/s²",
+    );
+    if k.range(
+        "motion.arrival_tolerance_m",
+        m.arrival_tolerance_m,
+        B::X(0.0),
+        B::I(0.5),
+        "m",
+    ) && c.arena.xmax > c.arena.xmin
         && c.arena.ymax > c.arena.ymin
         && c.grid.nx >= 2
         && c.grid.ny >= 2
@@ -287,8 +422,20 @@ fn motion(c: &Config, k: &mut Checker<'_>) {
             );
         }
     }
-    let ht = k.range("motion.heading_tolerance_deg", m.heading_tolerance_deg, B::X(0.0), B::X(90.0), "°");
-    let tp = k.range("motion.turn_in_place_deg", m.turn_in_place_deg, B::X(0.0), B::I(180.0), "°");
+    let ht = k.range(
+        "motion.heading_tolerance_deg",
+        m.heading_tolerance_deg,
+        B::X(0.0),
+        B::X(90.0),
+        "°",
+    );
+    let tp = k.range(
+        "motion.turn_in_place_deg",
+        m.turn_in_place_deg,
+        B::X(0.0),
+        B::I(180.0),
+        "°",
+    );
     if ht && tp && m.turn_in_place_deg <= m.heading_tolerance_deg {
         k.inconsistent(
             "motion.turn_in_place_deg",
@@ -298,31 +445,116 @@ fn motion(c: &Config, k: &mut Checker<'_>) {
             ),
         );
     }
-    k.range("motion.heading_gain", m.heading_gain, B::X(0.0), B::I(20.0), "1/s");
+    k.range(
+        "motion.heading_gain",
+        m.heading_gain,
+        B::X(0.0),
+        B::I(20.0),
+        "1/s",
+    );
     for (key, v) in [
         ("motion.approach_speed_mps", m.approach_speed_mps),
         ("motion.backoff_speed_mps", m.backoff_speed_mps),
     ] {
-        if k.range(key, v, B::X(0.0), B::I(KOBUKI_MAX_SPEED), "m/s") && speed && v > m.max_speed_mps {
-            k.inconsistent(key, format!("{v} m/s is above motion.max_speed_mps ({} m/s)", m.max_speed_mps));
+        if k.range(key, v, B::X(0.0), B::I(KOBUKI_MAX_SPEED), "m/s") && speed && v > m.max_speed_mps
+        {
+            k.inconsistent(
+                key,
+                format!(
+                    "{v} m/s is above motion.max_speed_mps ({} m/s)",
+                    m.max_speed_mps
+                ),
+            );
         }
     }
-    k.range("motion.backoff_distance_m", m.backoff_distance_m, B::I(0.0), B::I(1.0), "m");
-    k.range("motion.bumper_reach_m", m.bumper_reach_m, B::X(0.0), B::I(1.0), "m");
-    k.range("motion.min_pose_quality", m.min_pose_quality, B::I(0.0), B::I(1.0), "");
+    k.range(
+        "motion.backoff_distance_m",
+        m.backoff_distance_m,
+        B::I(0.0),
+        B::I(1.0),
+        "m",
+    );
+    k.range(
+        "motion.bumper_reach_m",
+        m.bumper_reach_m,
+        B::X(0.0),
+        B::I(1.0),
+        "m",
+    );
+    k.range(
+        "motion.min_pose_quality",
+        m.min_pose_quality,
+        B::I(0.0),
+        B::I(1.0),
+        "",
+    );
 }
 
 fn teaching(c: &Config, k: &mut Checker<'_>) {
     let t = &c.teaching;
-    k.range("teaching.deadman_timeout_s", t.deadman_timeout_s, B::I(0.05), B::I(5.0), "s");
-    k.range("teaching.teleop_max_speed_mps", t.teleop_max_speed_mps, B::X(0.0), B::I(KOBUKI_MAX_SPEED), "m/s (the Kobuki's limit)");
-    k.range("teaching.teleop_max_turn_rate_radps", t.teleop_max_turn_rate_radps, B::X(0.0), B::I(KOBUKI_MAX_TURN_RATE), "rad/s (the Kobuki's 180°/s)");
-    k.range("teaching.teleop_accel_mps2", t.teleop_accel_mps2, B::X(0.0), B::I(5.0), "m/s²");
-    k.range("teaching.teleop_angular_accel_radps2", t.teleop_angular_accel_radps2, B::X(0.0), B::I(20.0), "rad/s²");
-    k.range("teaching.deadman_decel_mps2", t.deadman_decel_mps2, B::X(0.0), B::I(10.0), "m/s²");
-    k.range("teaching.deadman_angular_decel_radps2", t.deadman_angular_decel_radps2, B::X(0.0), B::I(40.0), "rad/s²");
-    let rp = k.range("teaching.record_period_s", t.record_period_s, B::I(0.02), B::I(1.0), "s");
-    let fi = k.range("teaching.flush_interval_s", t.flush_interval_s, B::X(0.0), B::I(1.0), "s");
+    k.range(
+        "teaching.deadman_timeout_s",
+        t.deadman_timeout_s,
+        B::I(0.05),
+        B::I(5.0),
+        "s",
+    );
+    k.range(
+        "teaching.teleop_max_speed_mps",
+        t.teleop_max_speed_mps,
+        B::X(0.0),
+        B::I(KOBUKI_MAX_SPEED),
+        "m/s (the Kobuki's limit)",
+    );
+    k.range(
+        "teaching.teleop_max_turn_rate_radps",
+        t.teleop_max_turn_rate_radps,
+        B::X(0.0),
+        B::I(KOBUKI_MAX_TURN_RATE),
+        "rad/s (the Kobuki's 180°/s)",
+    );
+    k.range(
+        "teaching.teleop_accel_mps2",
+        t.teleop_accel_mps2,
+        B::X(0.0),
+        B::I(5.0),
+        "m/s²",
+    );
+    k.range(
+        "teaching.teleop_angular_accel_radps2",
+        t.teleop_angular_accel_radps2,
+        B::X(0.0),
+        B::I(20.0),
+        "rad/s²",
+    );
+    k.range(
+        "teaching.deadman_decel_mps2",
+        t.deadman_decel_mps2,
+        B::X(0.0),
+        B::I(10.0),
+        "m/s²",
+    );
+    k.range(
+        "teaching.deadman_angular_decel_radps2",
+        t.deadman_angular_decel_radps2,
+        B::X(0.0),
+        B::I(40.0),
+        "rad/s²",
+    );
+    let rp = k.range(
+        "teaching.record_period_s",
+        t.record_period_s,
+        B::I(0.02),
+        B::I(1.0),
+        "s",
+    );
+    let fi = k.range(
+        "teaching.flush_interval_s",
+        t.flush_interval_s,
+        B::X(0.0),
+        B::I(1.0),
+        "s",
+    );
     if rp && fi && t.record_period_s > t.flush_interval_s {
         k.inconsistent(
             "teaching.record_period_s",
@@ -337,23 +569,66 @@ fn teaching(c: &Config, k: &mut Checker<'_>) {
 fn rest(c: &Config, k: &mut Checker<'_>) {
     let b = &c.buttons;
     if let Some(bit) = b.mode_switch_input {
-        k.int("buttons.mode_switch_input", u64::from(bit), 0, 3, "(the Kobuki's digital inputs)");
+        k.int(
+            "buttons.mode_switch_input",
+            u64::from(bit),
+            0,
+            3,
+            "(the Kobuki's digital inputs)",
+        );
     }
-    k.int("buttons.mode_switch_debounce_ms", b.mode_switch_debounce_ms, 0, 1000, "ms");
-    k.int("safety.kobuki_stream_timeout_ms", c.safety.kobuki_stream_timeout_ms, 40, 2000, "ms (the base streams every 20 ms)");
+    k.int(
+        "buttons.mode_switch_debounce_ms",
+        b.mode_switch_debounce_ms,
+        0,
+        1000,
+        "ms",
+    );
+    k.int(
+        "safety.kobuki_stream_timeout_ms",
+        c.safety.kobuki_stream_timeout_ms,
+        40,
+        2000,
+        "ms (the base streams every 20 ms)",
+    );
     if c.state.dir.as_os_str().is_empty() {
-        k.fail("state.dir", ProblemKind::InvalidValue, "must not be empty".into());
+        k.fail(
+            "state.dir",
+            ProblemKind::InvalidValue,
+            "must not be empty".into(),
+        );
     }
     let d = &c.diagnostics;
     if let Err(why) = check_prefix(&d.service_prefix) {
-        k.fail("diagnostics.service_prefix", ProblemKind::InvalidValue, format!("{:?} {why}", d.service_prefix));
+        k.fail(
+            "diagnostics.service_prefix",
+            ProblemKind::InvalidValue,
+            format!("{:?} {why}", d.service_prefix),
+        );
     }
-    k.range("diagnostics.status_rate_hz", d.status_rate_hz, B::I(10.0), B::I(50.0), "Hz");
-    if d.iceoryx2_config.as_ref().is_some_and(|p| p.as_os_str().is_empty()) {
-        k.fail("diagnostics.iceoryx2_config", ProblemKind::InvalidValue, "must not be empty (leave it out for iceoryx2's own search)".into());
+    k.range(
+        "diagnostics.status_rate_hz",
+        d.status_rate_hz,
+        B::I(10.0),
+        B::I(50.0),
+        "Hz",
+    );
+    if d.iceoryx2_config
+        .as_ref()
+        .is_some_and(|p| p.as_os_str().is_empty())
+    {
+        k.fail(
+            "diagnostics.iceoryx2_config",
+            ProblemKind::InvalidValue,
+            "must not be empty (leave it out for iceoryx2's own search)".into(),
+        );
     }
     if let Err(e) = tracing_subscriber::EnvFilter::builder().parse(&c.logging.level) {
-        k.fail("logging.level", ProblemKind::InvalidValue, format!("{:?} is not a log filter: {e}", c.logging.level));
+        k.fail(
+            "logging.level",
+            ProblemKind::InvalidValue,
+            format!("{:?} is not a log filter: {e}", c.logging.level),
+        );
     }
 }
 
@@ -368,7 +643,10 @@ fn check_prefix(p: &str) -> Result<(), &'static str> {
     if p.contains("//") {
         return Err("must not contain an empty segment (\"//\")");
     }
-    if !p.chars().all(|ch| ch.is_ascii_alphanumeric() || matches!(ch, '_' | '-' | '/')) {
+    if !p
+        .chars()
+        .all(|ch| ch.is_ascii_alphanumeric() || matches!(ch, '_' | '-' | '/'))
+    {
         return Err("may contain only letters, digits, '_', '-' and '/'");
     }
     if p.len() > 200 {

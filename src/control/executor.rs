@@ -144,10 +144,18 @@ pub struct Progress {
 pub enum PathError {
     Empty,
     /// Longer than the grid has cells (a simple path never is).
-    TooLong { len: usize, capacity: usize },
-    OutsideGrid { index: usize, cell: Cell },
+    TooLong {
+        len: usize,
+        capacity: usize,
+    },
+    OutsideGrid {
+        index: usize,
+        cell: Cell,
+    },
     /// `path[index]` is not a 4-neighbour of `path[index − 1]`.
-    NotContiguous { index: usize },
+    NotContiguous {
+        index: usize,
+    },
     /// A bump back-off is under way; the re-plan it asks for follows.
     BackingOff,
 }
@@ -157,15 +165,24 @@ impl fmt::Display for PathError {
         match self {
             PathError::Empty => f.write_str("the path is empty"),
             PathError::TooLong { len, capacity } => {
-                write!(f, "the path has {len} cells, more than the grid's {capacity}")
+                write!(
+                    f,
+                    "the path has {len} cells, more than the grid's {capacity}"
+                )
             }
             PathError::OutsideGrid { index, cell } => {
                 write!(f, "path cell {index} ({cell}) is outside the grid")
             }
             PathError::NotContiguous { index } => {
-                write!(f, "path cell {index} is not a neighbour of cell {}", index.saturating_sub(1))
+                write!(
+                    f,
+                    "path cell {index} is not a neighbour of cell {}",
+                    index.saturating_sub(1)
+                )
             }
-            PathError::BackingOff => f.write_str("backing off after a bump; waiting for its re-plan"),
+            PathError::BackingOff => {
+                f.write_str("backing off after a bump; waiting for its re-plan")
+            }
         }
     }
 }
@@ -282,7 +299,10 @@ impl Executor {
         }
         let capacity = self.path.capacity();
         if path.len() > capacity {
-            return Err(PathError::TooLong { len: path.len(), capacity });
+            return Err(PathError::TooLong {
+                len: path.len(),
+                capacity,
+            });
         }
         for (index, &cell) in path.iter().enumerate() {
             if !self.grid.contains(cell) {
@@ -323,9 +343,10 @@ impl Executor {
             None
         } else {
             let reach = self.p.bumper_reach;
-            let contact = self
-                .grid
-                .cell_of(pose.x + reach * pose.theta.cos(), pose.y + reach * pose.theta.sin());
+            let contact = self.grid.cell_of(
+                pose.x + reach * pose.theta.cos(),
+                pose.y + reach * pose.theta.sin(),
+            );
             match contact {
                 Some(c) if Some(c) != here => Some(c),
                 _ => self.next_cell_after(here),
@@ -381,7 +402,12 @@ impl Executor {
         let mut reached = None;
         let want = match self.state {
             State::Idle | State::AwaitingPath | State::Arrived => Velocity::ZERO,
-            State::BackingOff { start_odometer, started, cell, arrived } => {
+            State::BackingOff {
+                start_odometer,
+                started,
+                cell,
+                arrived,
+            } => {
                 let travelled = (pose.odometer - start_odometer).abs();
                 let remaining = self.p.backoff_distance - travelled;
                 // A stuck back-off (wheels slipping, something behind) must end too.
@@ -423,7 +449,9 @@ impl Executor {
         reached: &mut Option<(usize, Cell)>,
     ) -> Velocity {
         let finite = pose.x.is_finite() && pose.y.is_finite() && pose.theta.is_finite();
-        self.poor_pose = !finite || !(pose.quality >= self.p.min_pose_quality);
+        // NaN quality counts as poor.
+        let good_quality = pose.quality >= self.p.min_pose_quality;
+        self.poor_pose = !finite || !good_quality;
         if self.poor_pose {
             return Velocity::ZERO;
         }
@@ -431,12 +459,19 @@ impl Executor {
         if self.fresh {
             self.fresh = false;
             // Already in the first cell: head for the second at once.
-            self.target = if here == self.path.first().copied() && self.end > 0 { 1 } else { 0 };
+            self.target = if here == self.path.first().copied() && self.end > 0 {
+                1
+            } else {
+                0
+            };
         }
         // Progress: the furthest path cell (up to the end) the robot is in now.
         if let Some(h) = here {
             let from = self.reached.map_or(0, |r| r + 1);
-            if let Some(j) = (from..=self.end).rev().find(|&i| self.path.get(i) == Some(&h)) {
+            if let Some(j) = (from..=self.end)
+                .rev()
+                .find(|&i| self.path.get(i) == Some(&h))
+            {
                 self.reached = Some(j);
                 *reached = Some((j, h));
                 if j > self.target {
@@ -450,9 +485,10 @@ impl Executor {
             let (dx, dy) = (wx - pose.x, wy - pose.y);
             let d = dx.hypot(dy);
             if self.target >= self.end {
-                let behind = dx * pose.theta.cos() + dy * pose.theta.sin() < 0.0;
-                let tol = self.p.arrival_tolerance;
-                if d < tol || (d < 3.0 * tol && behind) {
+                // No "went past it" shortcut here, unlike corners: the destination is where the
+                // robot must end up. Close to it there is no turn in place (below), so a robot
+                // that slid past turns toward it and creeps back.
+                if d < self.p.arrival_tolerance {
                     self.turning = false;
                     if self.end + 1 == self.path.len() {
                         self.state = State::Arrived;
@@ -467,8 +503,8 @@ impl Executor {
             let done = if self.is_corner(self.target) {
                 // Stop on the corner like on the goal, so the turn starts on the centre line;
                 // a robot that slid past it (slip, delay) turns from where it is.
-                let behind = dx * pose.theta.cos() + dy * pose.theta.sin() < 0.0;
-                d < self.p.arrival_tolerance || (d < self.corner_tolerance() && behind)
+                d < self.p.arrival_tolerance
+                    || (d < self.corner_tolerance() && self.drove_past(dx, dy, pose))
             } else {
                 let (nx, ny) = self.waypoint(self.target + 1);
                 let passed = (pose.x - wx) * (nx - wx) + (pose.y - wy) * (ny - wy) >= 0.0;
@@ -498,6 +534,12 @@ impl Executor {
         let profile = (2.0 * self.p.max_accel * (d_stop - PROFILE_MARGIN * tol).max(0.0)).sqrt();
         let v = profile.max(self.p.approach_speed).min(self.p.max_speed) * err.cos().max(0.0);
         Velocity { v, omega }
+    }
+
+    /// The point `(dx, dy)` away is behind a robot that is driving forward: it went past it. (A
+    /// robot standing still facing away has not; it turns toward the point instead.)
+    fn drove_past(&self, dx: f64, dy: f64, pose: &PoseEstimate) -> bool {
+        self.out.v > 0.0 && dx * pose.theta.cos() + dy * pose.theta.sin() < 0.0
     }
 
     /// Angular speed for a heading error: proportional, and never faster than lets it stop on
@@ -536,8 +578,14 @@ impl Executor {
         }
         match (self.path.get(i - 1), self.path.get(i), self.path.get(i + 1)) {
             (Some(a), Some(b), Some(c)) => {
-                let d1 = (i32::from(b.col) - i32::from(a.col), i32::from(b.row) - i32::from(a.row));
-                let d2 = (i32::from(c.col) - i32::from(b.col), i32::from(c.row) - i32::from(b.row));
+                let d1 = (
+                    i32::from(b.col) - i32::from(a.col),
+                    i32::from(b.row) - i32::from(a.row),
+                );
+                let d2 = (
+                    i32::from(c.col) - i32::from(b.col),
+                    i32::from(c.row) - i32::from(b.row),
+                );
                 d1 != d2
             }
             _ => false,
@@ -577,7 +625,11 @@ impl Executor {
     /// Speed, turn-rate and acceleration limits; a non-finite request becomes a stop.
     fn limit(&self, want: Velocity, dt: f64) -> Velocity {
         let v = if want.v.is_finite() { want.v } else { 0.0 };
-        let w = if want.omega.is_finite() { want.omega } else { 0.0 };
+        let w = if want.omega.is_finite() {
+            want.omega
+        } else {
+            0.0
+        };
         let v = v.clamp(-self.p.max_speed, self.p.max_speed);
         let w = w.clamp(-self.p.max_turn_rate, self.p.max_turn_rate);
         Velocity {

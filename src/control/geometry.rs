@@ -74,7 +74,14 @@ impl fmt::Display for GridError {
 impl std::error::Error for GridError {}
 
 impl Grid {
-    pub fn new(xmin: f64, ymin: f64, xmax: f64, ymax: f64, nx: u16, ny: u16) -> Result<Self, GridError> {
+    pub fn new(
+        xmin: f64,
+        ymin: f64,
+        xmax: f64,
+        ymax: f64,
+        nx: u16,
+        ny: u16,
+    ) -> Result<Self, GridError> {
         if ![xmin, ymin, xmax, ymax].iter().all(|v| v.is_finite()) {
             return Err(GridError::NonFinite);
         }
@@ -183,9 +190,18 @@ mod tests {
 
     #[test]
     fn degenerate_grids_are_refused() {
-        assert_eq!(Grid::new(0.0, 0.0, 0.0, 1.0, 2, 2), Err(GridError::EmptyArena));
-        assert_eq!(Grid::new(0.0, 0.0, 1.0, 1.0, 1, 2), Err(GridError::TooFewCells));
-        assert_eq!(Grid::new(0.0, f64::INFINITY, 1.0, 1.0, 2, 2), Err(GridError::NonFinite));
+        assert_eq!(
+            Grid::new(0.0, 0.0, 0.0, 1.0, 2, 2),
+            Err(GridError::EmptyArena)
+        );
+        assert_eq!(
+            Grid::new(0.0, 0.0, 1.0, 1.0, 1, 2),
+            Err(GridError::TooFewCells)
+        );
+        assert_eq!(
+            Grid::new(0.0, f64::INFINITY, 1.0, 1.0, 2, 2),
+            Err(GridError::NonFinite)
+        );
     }
 
     #[test]

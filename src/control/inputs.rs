@@ -180,7 +180,10 @@ mod tests {
         e.update(0);
         let p = e.update(0x07 | 0xF0);
         assert!(p.contains(Button::B2));
-        assert_eq!(p.collect::<Vec<_>>(), vec![Button::B0, Button::B1, Button::B2]);
+        assert_eq!(
+            p.collect::<Vec<_>>(),
+            vec![Button::B0, Button::B1, Button::B2]
+        );
         assert_eq!(e.update(0x03).count(), 0, "still held");
         assert_eq!(e.update(0x07).collect::<Vec<_>>(), vec![Button::B2]);
     }

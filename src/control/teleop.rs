@@ -132,7 +132,11 @@ impl TeleopRelay {
         let (want, a, alpha) = if fresh {
             (self.request, self.p.max_accel, self.p.max_angular_accel)
         } else {
-            (Velocity::ZERO, self.p.deadman_decel, self.p.deadman_angular_decel)
+            (
+                Velocity::ZERO,
+                self.p.deadman_decel,
+                self.p.deadman_angular_decel,
+            )
         };
         self.out = Velocity {
             v: slew(self.out.v, want.v, a, dt),
@@ -186,15 +190,27 @@ mod tests {
             }
         }
         let stopped = stopped_at.unwrap() - last_cmd;
-        assert!((700..=720).contains(&stopped), "stopped {stopped} ms after the last command");
+        assert!(
+            (700..=720).contains(&stopped),
+            "stopped {stopped} ms after the last command"
+        );
     }
 
     #[test]
     fn clamps_and_refuses_nan() {
         let mut r = TeleopRelay::new(Params::default());
-        assert_eq!(r.command(5.0, -9.0, ms(0)).unwrap(), Velocity { v: 0.3, omega: -1.5 });
+        assert_eq!(
+            r.command(5.0, -9.0, ms(0)).unwrap(),
+            Velocity {
+                v: 0.3,
+                omega: -1.5
+            }
+        );
         assert_eq!(r.command(f64::NAN, 0.0, ms(0)), Err(TeleopError::NonFinite));
-        assert_eq!(r.command(0.0, f64::INFINITY, ms(0)), Err(TeleopError::NonFinite));
+        assert_eq!(
+            r.command(0.0, f64::INFINITY, ms(0)),
+            Err(TeleopError::NonFinite)
+        );
     }
 
     #[test]

@@ -36,7 +36,10 @@ impl Actions {
             *slot = Some(a);
             self.len += 1;
         } else {
-            debug_assert!(false, "mode machine step produced more than {MAX_ACTIONS} actions");
+            debug_assert!(
+                false,
+                "mode machine step produced more than {MAX_ACTIONS} actions"
+            );
         }
     }
 

@@ -42,8 +42,12 @@ impl BlockedSet {
 
     /// Adds an in-grid cell; returns whether it was newly added (cells outside are ignored).
     pub fn insert(&mut self, c: Cell) -> bool {
-        let Some((w, m)) = self.slot(c) else { return false };
-        let Some(word) = self.words.get_mut(w) else { return false };
+        let Some((w, m)) = self.slot(c) else {
+            return false;
+        };
+        let Some(word) = self.words.get_mut(w) else {
+            return false;
+        };
         let new = *word & m == 0;
         *word |= m;
         self.count += usize::from(new);
@@ -52,8 +56,12 @@ impl BlockedSet {
 
     /// Removes a cell; returns whether it was there.
     pub fn remove(&mut self, c: Cell) -> bool {
-        let Some((w, m)) = self.slot(c) else { return false };
-        let Some(word) = self.words.get_mut(w) else { return false };
+        let Some((w, m)) = self.slot(c) else {
+            return false;
+        };
+        let Some(word) = self.words.get_mut(w) else {
+            return false;
+        };
         let was = *word & m != 0;
         *word &= !m;
         self.count -= usize::from(was);
@@ -71,7 +79,9 @@ impl BlockedSet {
     /// The blocked cells in row-major order.
     pub fn iter(&self) -> impl Iterator<Item = Cell> + '_ {
         let nx = self.nx;
-        (0..self.ny).flat_map(move |r| (0..nx).map(move |c| Cell::new(c, r))).filter(|c| self.contains(*c))
+        (0..self.ny)
+            .flat_map(move |r| (0..nx).map(move |c| Cell::new(c, r)))
+            .filter(|c| self.contains(*c))
     }
 }
 
@@ -87,7 +97,10 @@ mod tests {
         assert!(s.insert(Cell::new(0, 0)));
         assert!(!s.insert(Cell::new(10, 0)), "outside is ignored");
         assert_eq!(s.len(), 2);
-        assert_eq!(s.iter().collect::<Vec<_>>(), vec![Cell::new(0, 0), Cell::new(9, 8)]);
+        assert_eq!(
+            s.iter().collect::<Vec<_>>(),
+            vec![Cell::new(0, 0), Cell::new(9, 8)]
+        );
         assert!(s.remove(Cell::new(0, 0)));
         assert!(!s.remove(Cell::new(0, 0)));
         assert!(!s.contains(Cell::new(0, 0)));

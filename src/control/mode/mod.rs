@@ -97,7 +97,9 @@ impl ModeMachine {
         let mut out = Actions::new();
         match event {
             Event::Button(b) => self.on_button(b, now, &mut out),
-            Event::ModeSwitch { on: true } => self.command(Command::Teach, Source::Switch, now, &mut out),
+            Event::ModeSwitch { on: true } => {
+                self.command(Command::Teach, Source::Switch, now, &mut out)
+            }
             Event::ModeSwitch { on: false } => {
                 // Turning the switch off only ends a teaching session; anywhere else it is the
                 // switch catching up with a session ended by button or command.
@@ -313,7 +315,12 @@ impl ModeMachine {
         }
     }
 
-    fn on_learning_finished(&mut self, r: Result<(), LearnFailure>, now: Duration, out: &mut Actions) {
+    fn on_learning_finished(
+        &mut self,
+        r: Result<(), LearnFailure>,
+        now: Duration,
+        out: &mut Actions,
+    ) {
         if !self.learning_pending {
             return; // stale: nothing was learning
         }
@@ -332,14 +339,23 @@ impl ModeMachine {
                 out.push(Action::Publish(Notice::LearningFailed(f)));
                 out.push(Action::PlaySound(Sound::Error));
                 if self.mode == Mode::Learning {
-                    let to = if self.has_model { Mode::Ready } else { Mode::Idle };
+                    let to = if self.has_model {
+                        Mode::Ready
+                    } else {
+                        Mode::Idle
+                    };
                     self.set_mode(to, now, out);
                 }
             }
         }
     }
 
-    fn on_model_loaded(&mut self, r: Result<(), ModelLoadFailure>, now: Duration, out: &mut Actions) {
+    fn on_model_loaded(
+        &mut self,
+        r: Result<(), ModelLoadFailure>,
+        now: Duration,
+        out: &mut Actions,
+    ) {
         self.loading = false;
         match r {
             Ok(()) => {

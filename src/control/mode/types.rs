@@ -223,7 +223,9 @@ impl fmt::Display for HaltReason {
             HaltReason::Operator => f.write_str("halted by the operator"),
             HaltReason::Hazard(h) => h.fmt(f),
             HaltReason::NoPath(p) => p.fmt(f),
-            HaltReason::Obstructed => f.write_str("bumped into something that cannot be planned around"),
+            HaltReason::Obstructed => {
+                f.write_str("bumped into something that cannot be planned around")
+            }
         }
     }
 }
@@ -287,7 +289,9 @@ impl fmt::Display for LearnFailure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             LearnFailure::TooShort => "the demonstration is too short",
-            LearnFailure::NotReproduced => "the learned policy does not reproduce the demonstration",
+            LearnFailure::NotReproduced => {
+                "the learned policy does not reproduce the demonstration"
+            }
             LearnFailure::Solver => "the optimiser failed",
             LearnFailure::Io => "reading the demonstration or writing the model failed",
         })
