@@ -17,7 +17,7 @@ use std::time::Duration;
 
 use super::Velocity;
 use super::geometry::{Cell, Grid};
-use super::slew::{slew, step_seconds, wrap_angle};
+use super::slew::{Step, slew, wrap_angle};
 
 /// Limits and gains (from the `[motion]` section of the configuration).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -396,7 +396,7 @@ impl Executor {
 
     /// One control period: the command to send for this frame.
     pub fn step(&mut self, pose: &PoseEstimate, now: Duration) -> Output {
-        let dt = step_seconds(self.last, now);
+        let dt = Step::between(self.last, now);
         self.last = Some(now);
         let mut event = None;
         let mut reached = None;
@@ -623,7 +623,7 @@ impl Executor {
     }
 
     /// Speed, turn-rate and acceleration limits; a non-finite request becomes a stop.
-    fn limit(&self, want: Velocity, dt: f64) -> Velocity {
+    fn limit(&self, want: Velocity, dt: Step) -> Velocity {
         let v = if want.v.is_finite() { want.v } else { 0.0 };
         let w = if want.omega.is_finite() {
             want.omega

@@ -3,24 +3,64 @@
 use std::f64::consts::PI;
 use std::time::Duration;
 
-/// The longest step the rate limiters accept as one period. A late frame (a scheduling hiccup, a
-/// stalled stream) must not license a large jump in the command: after a gap the output changes
-/// as if only this much time had passed.
+/// The longest step the rate limiters accept as one period *for speeding up*. A late frame (a
+/// scheduling hiccup, a stalled stream) must not license a large jump in the command: after a gap
+/// the output grows as if only this much time had passed. Slowing down uses the real elapsed
+/// time: a late frame may brake as much as the time that passed allows.
 pub const MAX_STEP: Duration = Duration::from_millis(100);
 
-/// Seconds between `last` and `now`, clamped to `[0, MAX_STEP]`; 0 on the first call and if the
-/// clock went backwards.
-pub fn step_seconds(last: Option<Duration>, now: Duration) -> f64 {
-    match last {
-        Some(last) => now.saturating_sub(last).min(MAX_STEP).as_secs_f64(),
-        None => 0.0,
+/// The time since the last step, as the rate limiters use it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    /// Seconds available for speeding up: the elapsed time, at most [`MAX_STEP`].
+    pub accel: f64,
+    /// Seconds available for slowing down: the elapsed time.
+    pub brake: f64,
+}
+
+impl Step {
+    pub const ZERO: Step = Step {
+        accel: 0.0,
+        brake: 0.0,
+    };
+
+    /// Between the last step (`None` on the first) and `now`; zero if the clock went backwards.
+    pub fn between(last: Option<Duration>, now: Duration) -> Step {
+        match last {
+            Some(last) => {
+                let real = now.saturating_sub(last);
+                Step {
+                    accel: real.min(MAX_STEP).as_secs_f64(),
+                    brake: real.as_secs_f64(),
+                }
+            }
+            None => Step::ZERO,
+        }
     }
 }
 
-/// Moves `current` toward `target` by at most `max_rate · dt`.
-pub fn slew(current: f64, target: f64, max_rate: f64, dt: f64) -> f64 {
-    let step = max_rate * dt;
-    current + (target - current).clamp(-step, step)
+/// Moves `current` toward `target` at no more than `rate` per second: reducing the magnitude
+/// (toward zero) within `step.brake`, increasing it within `step.accel`; a sign change does
+/// both, braking first.
+pub fn slew(current: f64, target: f64, rate: f64, step: Step) -> f64 {
+    let same_side = current * target > 0.0 || current == 0.0;
+    if same_side && target.abs() >= current.abs() {
+        return toward(current, target, rate * step.accel);
+    }
+    // Brake toward the target if it is on this side, else toward zero.
+    let stop = if same_side { target } else { 0.0 };
+    let braked = toward(current, stop, rate * step.brake);
+    if braked != stop || stop == target || rate <= 0.0 {
+        return braked;
+    }
+    // Through zero: the rest of the (capped) period speeds up on the other side.
+    let used = (current - braked).abs() / rate;
+    toward(0.0, target, rate * (step.accel - used).max(0.0))
+}
+
+fn toward(current: f64, target: f64, max_change: f64) -> f64 {
+    let max_change = max_change.max(0.0);
+    current + (target - current).clamp(-max_change, max_change)
 }
 
 /// Wraps an angle into `(−π, π]`.
@@ -36,21 +76,44 @@ pub fn wrap_angle(a: f64) -> f64 {
 mod tests {
     use super::*;
 
-    #[test]
-    fn slew_limits_both_directions() {
-        assert_eq!(slew(0.0, 1.0, 2.0, 0.1), 0.2);
-        assert_eq!(slew(0.0, -1.0, 2.0, 0.1), -0.2);
-        assert_eq!(slew(0.95, 1.0, 2.0, 0.1), 1.0);
-        assert_eq!(slew(0.5, 0.0, 2.0, 0.0), 0.5);
+    fn s(accel: f64, brake: f64) -> Step {
+        Step { accel, brake }
     }
 
     #[test]
-    fn step_is_clamped() {
-        let s = Duration::from_secs(1);
-        assert_eq!(step_seconds(None, s), 0.0);
-        assert_eq!(step_seconds(Some(s), s + Duration::from_millis(20)), 0.02);
-        assert_eq!(step_seconds(Some(s), s + Duration::from_secs(5)), 0.1);
-        assert_eq!(step_seconds(Some(s), Duration::ZERO), 0.0);
+    fn slew_limits_both_directions() {
+        assert_eq!(slew(0.0, 1.0, 2.0, s(0.1, 0.1)), 0.2);
+        assert_eq!(slew(0.0, -1.0, 2.0, s(0.1, 0.1)), -0.2);
+        assert_eq!(slew(0.95, 1.0, 2.0, s(0.1, 0.1)), 1.0);
+        assert_eq!(slew(0.5, 0.0, 2.0, s(0.0, 0.0)), 0.5);
+        assert_eq!(slew(0.5, 0.2, 2.0, s(0.1, 0.1)), 0.3);
+        assert_eq!(slew(-0.5, -0.2, 2.0, s(0.1, 0.1)), -0.3);
+    }
+
+    #[test]
+    fn braking_uses_the_real_time_speeding_up_the_capped_time() {
+        // 1 s late: brakes fully, but speeds up only 0.1 s worth.
+        assert_eq!(slew(0.5, 0.0, 1.0, s(0.1, 1.0)), 0.0);
+        assert!((slew(0.0, 0.5, 1.0, s(0.1, 1.0)) - 0.1).abs() < 1e-12);
+        // Through zero: brake 0.05 s worth (0.05), then 0.05 s of speeding up on the other side.
+        assert!((slew(0.05, -1.0, 1.0, s(0.1, 0.1)) + 0.05).abs() < 1e-12);
+        // A sign change that cannot finish braking stays on this side.
+        assert!((slew(0.5, -1.0, 1.0, s(0.1, 0.1)) - 0.4).abs() < 1e-12);
+    }
+
+    #[test]
+    fn step_between() {
+        let t = Duration::from_secs(1);
+        assert_eq!(Step::between(None, t), Step::ZERO);
+        assert_eq!(
+            Step::between(Some(t), t + Duration::from_millis(20)),
+            s(0.02, 0.02)
+        );
+        assert_eq!(
+            Step::between(Some(t), t + Duration::from_secs(5)),
+            s(0.1, 5.0)
+        );
+        assert_eq!(Step::between(Some(t), Duration::ZERO), Step::ZERO);
     }
 
     #[test]

@@ -9,7 +9,7 @@ use std::fmt;
 use std::time::Duration;
 
 use super::Velocity;
-use super::slew::{slew, step_seconds};
+use super::slew::{Step, slew};
 
 /// Limits (from the `[teaching]` section of the configuration).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -124,7 +124,7 @@ impl TeleopRelay {
 
     /// One control period: the command to send for this frame.
     pub fn step(&mut self, now: Duration) -> Output {
-        let dt = step_seconds(self.last, now);
+        let dt = Step::between(self.last, now);
         self.last = Some(now);
         let fresh = self
             .received
