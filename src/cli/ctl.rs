@@ -1,10 +1,192 @@
-//! `apprentice ctl`.
+//! `apprentice ctl`: one control request to the running daemon, its answer as JSON.
+//!
+//! Exit codes: 0 accepted, 1 refused by the daemon, 2 bad arguments, 69 (EX_UNAVAILABLE) no
+//! daemon reachable or no answer within `--timeout`.
 
+use apprentice::diag::cli_args::IpcArgs;
+use apprentice::diag::{Cell, ClientNode, DiagError, Request, Response};
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
+
+/// Exit code: the daemon refused the request.
+pub const REJECTED: u8 = 1;
+/// Exit code: no daemon reachable (sysexits EX_UNAVAILABLE).
+pub const UNAVAILABLE: u8 = 69;
 
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+#[command(after_help = "Exit status: 0 accepted, 1 refused, 2 bad arguments, 69 daemon not reachable.")]
+pub struct Args {
+    #[command(subcommand)]
+    action: Action,
+    #[command(flatten)]
+    ipc: IpcArgs,
+    /// Seconds to wait for the daemon and its answer.
+    #[arg(long, default_value_t = 3.0, value_name = "SECONDS", global = true, value_parser = parse_timeout)]
+    timeout: f64,
+}
 
-pub fn run(_args: Args) -> ExitCode {
-    super::unavailable("ctl")
+#[derive(clap::Subcommand, Debug)]
+enum Action {
+    /// Start teaching (Idle → Teaching).
+    Teach,
+    /// Stop teaching and learn (Teaching → Learning), or stop driving.
+    Stop,
+    /// Drive the learned route from where the robot stands (Ready → Driving).
+    Auto,
+    /// Stop everything now (any mode → Halted).
+    Halt,
+    /// Leave Halted (an operator action).
+    Reset,
+    /// Mark a cell blocked and re-plan around it.
+    Block {
+        /// The cell as COL,ROW.
+        #[arg(value_parser = parse_cell)]
+        cell: Cell,
+    },
+    /// Clear a blocked cell and re-plan.
+    Unblock {
+        #[arg(value_parser = parse_cell)]
+        cell: Cell,
+    },
+    /// Load a model file (a relative path is resolved here, not in the daemon).
+    LoadModel { path: PathBuf },
+    /// Ping the daemon and print its current status.
+    Status,
+}
+
+fn parse_cell(s: &str) -> Result<Cell, String> {
+    let (c, r) = s
+        .split_once(',')
+        .ok_or_else(|| format!("{s:?} is not COL,ROW (e.g. 3,4)"))?;
+    let num = |t: &str, what: &str| {
+        t.trim()
+            .parse::<u16>()
+            .map_err(|_| format!("{what} {t:?} in {s:?} is not a whole number 0..65535"))
+    };
+    Ok(Cell::new(num(c, "column")?, num(r, "row")?))
+}
+
+fn parse_timeout(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(t) if t.is_finite() && t > 0.0 && t <= 3600.0 => Ok(t),
+        _ => Err(format!("{s:?} is not a number of seconds in (0, 3600]")),
+    }
+}
+
+fn request_of(action: &Action) -> Result<Request, String> {
+    Ok(match action {
+        Action::Teach => Request::Teach,
+        Action::Stop => Request::Stop,
+        Action::Auto => Request::Auto,
+        Action::Halt => Request::Halt,
+        Action::Reset => Request::Reset,
+        Action::Block { cell } => Request::Block(*cell),
+        Action::Unblock { cell } => Request::Unblock(*cell),
+        Action::Status => Request::Status,
+        Action::LoadModel { path } => {
+            let absolute = std::path::absolute(path)
+                .map_err(|e| format!("model path {}: {e}", path.display()))?;
+            let text = absolute
+                .to_str()
+                .ok_or_else(|| format!("model path {absolute:?} is not valid UTF-8"))?;
+            Request::LoadModel(text.to_owned())
+        }
+    })
+}
+
+fn response_json(request: &Request, response: &Response) -> serde_json::Value {
+    let mut obj = serde_json::json!({
+        "request": request.kind().as_str(),
+        "accepted": response.is_accepted(),
+        "error": response.error.map(|e| e.as_str()),
+        "message": response.message,
+    });
+    match request {
+        Request::Block(c) | Request::Unblock(c) => obj["cell"] = serde_json::json!([c.col, c.row]),
+        Request::LoadModel(p) => obj["path"] = serde_json::json!(p),
+        _ => {}
+    }
+    obj
+}
+
+pub fn run(args: Args) -> ExitCode {
+    let request = match request_of(&args.action) {
+        Ok(r) => r,
+        Err(e) => return bad_input(&e),
+    };
+    let settings = match args.ipc.settings() {
+        Ok(s) => s,
+        Err(e) => return bad_input(&e),
+    };
+    let timeout = Duration::from_secs_f64(args.timeout);
+    match exchange(&settings, &request, timeout) {
+        Ok((response, status)) => {
+            let mut out = response_json(&request, &response);
+            if let Some(s) = status {
+                out["status"] = serde_json::to_value(s).unwrap_or(serde_json::Value::Null);
+            }
+            println!("{out}");
+            if response.is_accepted() { ExitCode::SUCCESS } else { ExitCode::from(REJECTED) }
+        }
+        Err(DiagError::Encode(e)) => bad_input(&e),
+        Err(e @ DiagError::Settings(_)) => bad_input(&e.to_string()),
+        // Not reachable, no answer, or the domain cannot be used from here (permissions,
+        // another payload version): all mean "no daemon to talk to".
+        Err(e) => {
+            eprintln!("apprentice ctl: {e}");
+            ExitCode::from(UNAVAILABLE)
+        }
+    }
+}
+
+/// Sends the request; for `status` also fetches the retained status snapshot.
+fn exchange(
+    settings: &apprentice::diag::IpcSettings,
+    request: &Request,
+    timeout: Duration,
+) -> Result<(Response, Option<apprentice::diag::Status>), DiagError> {
+    let node = ClientNode::new(settings, "apprentice-ctl")?;
+    let control = node.control(timeout)?;
+    let response = control.request(request, timeout)?;
+    let status = if matches!(request, Request::Status) {
+        let mut watcher = node.watch(timeout)?;
+        watcher.wait_status(timeout).ok()
+    } else {
+        None
+    };
+    Ok((response, status))
+}
+
+fn bad_input(message: &str) -> ExitCode {
+    eprintln!("apprentice ctl: {message}");
+    ExitCode::from(super::exit::BAD_INPUT)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cells_parse_and_bad_cells_are_named() {
+        assert_eq!(parse_cell("3,4"), Ok(Cell::new(3, 4)));
+        assert_eq!(parse_cell(" 3 , 4 "), Ok(Cell::new(3, 4)));
+        assert!(parse_cell("3").unwrap_err().contains("COL,ROW"));
+        assert!(parse_cell("-1,2").unwrap_err().contains("column \"-1\""));
+        assert!(parse_cell("1,x").unwrap_err().contains("row \"x\""));
+    }
+
+    #[test]
+    fn a_relative_model_path_is_made_absolute_here() {
+        let r = request_of(&Action::LoadModel { path: "m.json".into() }).unwrap();
+        let Request::LoadModel(p) = r else { panic!("{r:?}") };
+        assert!(p.starts_with('/') && p.ends_with("/m.json"), "{p}");
+    }
+
+    #[test]
+    fn timeouts_must_be_positive_and_finite() {
+        assert!(parse_timeout("0").is_err());
+        assert!(parse_timeout("nan").is_err());
+        assert_eq!(parse_timeout("0.5"), Ok(0.5));
+    }
 }
