@@ -116,21 +116,10 @@ pub struct ControlClient {
 }
 
 impl ControlClient {
-    /// Sends `request` and waits up to `timeout` for the answer.
+    /// Sends `request` and waits up to `timeout` for the answer. A request that does not fit
+    /// the wire (an overlong path) is refused here and nothing is sent.
     pub fn request(&self, request: &Request, timeout: Duration) -> Result<Response, DiagError> {
-        let mut encode_error = None;
-        let response = self.request_with(
-            |p| {
-                if let Err(e) = p.write(request) {
-                    encode_error = Some(e);
-                }
-            },
-            timeout,
-        );
-        match encode_error {
-            Some(e) => Err(DiagError::Encode(e.0)),
-            None => response,
-        }
+        self.send_filled(|p| p.write(request).map_err(|e| DiagError::Encode(e.0)), timeout)
     }
 
     /// The low-level form: `fill` writes the request payload in place. Lets tests and tools
@@ -140,6 +129,20 @@ impl ControlClient {
         fill: impl FnOnce(&mut ControlRequestPayload),
         timeout: Duration,
     ) -> Result<Response, DiagError> {
+        self.send_filled(
+            |p| {
+                fill(p);
+                Ok(())
+            },
+            timeout,
+        )
+    }
+
+    fn send_filled(
+        &self,
+        fill: impl FnOnce(&mut ControlRequestPayload) -> Result<(), DiagError>,
+        timeout: Duration,
+    ) -> Result<Response, DiagError> {
         let mut request = self.client.loan_uninit().map_err(|e| DiagError::port("control client", e))?;
         // SAFETY: the loaned chunk is aligned and sized for the payload; placement_default
         // initialises every field before `assume_init`.
@@ -147,7 +150,8 @@ impl ControlClient {
             ControlRequestPayload::placement_default(request.payload_mut().as_mut_ptr());
             request.assume_init()
         };
-        fill(request.payload_mut());
+        // On failure the loan is dropped unsent.
+        fill(request.payload_mut())?;
         let pending = request.send().map_err(|e| DiagError::port("control client", e))?;
         if pending.number_of_server_connections() == 0 {
             // The service exists (a client still holds it) but no daemon serves it.

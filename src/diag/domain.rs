@@ -16,6 +16,11 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
+/// Longest Unix socket path (`sun_path` is 108 bytes with the terminating NUL).
+const SOCKET_PATH_MAX: usize = 107;
+/// What iceoryx2 appends to root + prefix for an event socket: a u128 in decimal and a suffix.
+const SOCKET_NAME: usize = 39 + ".event".len();
+
 /// Where the services live. Embeddable as the `[ipc]` table of the daemon configuration.
 ///
 /// With nothing set, iceoryx2's built-in defaults are used (prefix `iox2_`, root
@@ -49,10 +54,11 @@ impl IpcSettings {
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0, |d| d.subsec_nanos());
-        let tag: String =
-            tag.chars().filter(|c| c.is_ascii_alphanumeric()).take(12).collect();
-        let prefix = format!("ap_{tag}_{}_{n}_{nanos:x}_", std::process::id());
-        let root = std::env::temp_dir().join("apprentice-iceoryx2").join(&prefix);
+        let tag: String = tag.chars().filter(|c| c.is_ascii_alphanumeric()).take(6).collect();
+        // Short: iceoryx2 puts Unix sockets at root + prefix + a 39-digit id (108-byte limit).
+        // The prefix alone separates domains; the root is shared by all isolated instances.
+        let prefix = format!("ap_{tag}_{}_{n}_{:x}_", std::process::id(), nanos & 0xffff);
+        let root = std::env::temp_dir().join("apx-iox2");
         Self { iceoryx2_config: None, prefix: Some(prefix), root: Some(root) }
     }
 
@@ -120,6 +126,14 @@ impl IpcSettings {
                 DiagError::Settings(format!("root {text:?} is not a usable path: {e:?}"))
             })?;
             config.global.set_root_path(&path);
+        }
+        let socket_path = config.global.root_path().len() + config.global.prefix.len() + SOCKET_NAME;
+        if socket_path > SOCKET_PATH_MAX {
+            return Err(DiagError::Settings(format!(
+                "root {} with prefix {} is too long: iceoryx2's socket paths would be {socket_path} bytes, Unix allows {SOCKET_PATH_MAX}",
+                config.global.root_path(),
+                config.global.prefix
+            )));
         }
         Ok(config)
     }
@@ -224,6 +238,10 @@ mod tests {
     fn bad_prefix_root_and_config_file_are_refused_by_name() {
         let e = IpcSettings::with_prefix("a/b").to_iceoryx2().unwrap_err();
         assert!(e.to_string().contains("\"a/b\""), "{e}");
+        let e = IpcSettings { root: Some(format!("/tmp/{}", "d".repeat(80)).into()), ..Default::default() }
+            .to_iceoryx2()
+            .unwrap_err();
+        assert!(e.to_string().contains("too long"), "{e}");
         let e = IpcSettings { root: Some("rel/dir".into()), ..Default::default() }
             .to_iceoryx2()
             .unwrap_err();
