@@ -4,6 +4,7 @@
 //! daemon reachable or no answer within `--timeout`.
 
 use apprentice::diag::cli_args::IpcArgs;
+use apprentice::diag::payload::PATH_CAPACITY;
 use apprentice::diag::{Cell, ClientNode, DiagError, Request, Response};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -90,6 +91,13 @@ fn request_of(action: &Action) -> Result<Request, String> {
             let text = absolute
                 .to_str()
                 .ok_or_else(|| format!("model path {absolute:?} is not valid UTF-8"))?;
+            // Checked here too so a bad argument is exit 2 even without a daemon.
+            if text.len() > PATH_CAPACITY {
+                return Err(format!(
+                    "the model path is {} bytes long, the limit is {PATH_CAPACITY}",
+                    text.len()
+                ));
+            }
             Request::LoadModel(text.to_owned())
         }
     })

@@ -1,0 +1,217 @@
+//! `apprentice ctl`, `diag` and `teleop` end to end: the real binary against a fake daemon
+//! (a real `DaemonEndpoint` in this process) in an isolated domain.
+
+mod diag_common;
+
+use apprentice::diag::{IpcSettings, Mode, Request, Status};
+use diag_common::{FakeDaemon, FakeOptions};
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const T: Duration = Duration::from_secs(5);
+
+fn apprentice(settings: &IpcSettings, args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_apprentice"));
+    c.args(args);
+    if let Some(p) = &settings.prefix {
+        c.args(["--prefix", p]);
+    }
+    if let Some(r) = &settings.root {
+        c.arg("--ipc-root").arg(r);
+    }
+    c
+}
+
+fn run(settings: &IpcSettings, args: &[&str]) -> (Output, serde_json::Value) {
+    let out = apprentice(settings, args).output().unwrap();
+    let json = serde_json::from_slice(&out.stdout).unwrap_or(serde_json::Value::Null);
+    (out, json)
+}
+
+fn code(out: &Output) -> i32 {
+    out.status.code().unwrap_or(-1)
+}
+
+#[test]
+fn ctl_prints_the_answer_as_json_with_documented_exit_codes() {
+    let d = FakeDaemon::start(IpcSettings::isolated("ctl"), FakeOptions::default());
+    let s = &d.settings;
+
+    let (out, j) = run(s, &["ctl", "teach"]);
+    assert_eq!(code(&out), 0, "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(j["request"], "teach");
+    assert_eq!(j["accepted"], true);
+    assert_eq!(j["error"], serde_json::Value::Null);
+    assert_eq!(j["message"], "mode teaching");
+
+    // Refused by the daemon's mode logic: exit 1, the code and message in the JSON.
+    let (out, j) = run(s, &["ctl", "auto"]);
+    assert_eq!(code(&out), 1);
+    assert_eq!(j["accepted"], false);
+    assert_eq!(j["error"], "wrong_mode");
+
+    // Refused by validation (outside the 10×10 grid): exit 1.
+    let (out, j) = run(s, &["ctl", "block", "12,3"]);
+    assert_eq!(code(&out), 1);
+    assert_eq!(j["error"], "cell_out_of_grid");
+    assert_eq!(j["cell"], serde_json::json!([12, 3]));
+    assert!(j["message"].as_str().unwrap().contains("(12,3)"));
+
+    let (out, j) = run(s, &["ctl", "block", "2,3"]);
+    assert_eq!(code(&out), 0);
+    assert_eq!(j["message"], "blocked (2,3), re-planned");
+    let (out, _) = run(s, &["ctl", "unblock", "2,3"]);
+    assert_eq!(code(&out), 0);
+
+    // A relative model path is resolved against ctl's working directory.
+    let dir = std::env::temp_dir().join(format!("apprentice-ctl-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("m.json"), "{}").unwrap();
+    let out = apprentice(s, &["ctl", "load-model", "m.json"]).current_dir(&dir).output().unwrap();
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(code(&out), 0, "{j}");
+    assert_eq!(j["path"], dir.join("m.json").to_str().unwrap());
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    // `status` carries the daemon's status snapshot.
+    let (out, j) = run(s, &["ctl", "status"]);
+    assert_eq!(code(&out), 0);
+    assert_eq!(j["status"]["mode"], "ready");
+
+    for r in ["halt", "reset", "stop"] {
+        let (out, _) = run(s, &["ctl", r]);
+        assert!(matches!(code(&out), 0 | 1), "{r}");
+    }
+    let kinds: Vec<&str> = d.log().requests.iter().map(|r| r.kind().as_str()).collect();
+    assert_eq!(
+        kinds,
+        ["teach", "auto", "block", "unblock", "load_model", "status", "halt", "reset", "stop"]
+    );
+}
+
+#[test]
+fn ctl_bad_arguments_exit_2_without_contacting_anyone() {
+    let settings = IpcSettings::isolated("ctlargs");
+    for args in [
+        &["ctl", "block", "3"][..],
+        &["ctl", "block", "a,b"],
+        &["ctl", "unblock", "-1,2"],
+        &["ctl", "fly"],
+        &["ctl", "teach", "--timeout", "0"],
+    ] {
+        let (out, _) = run(&settings, args);
+        assert_eq!(code(&out), 2, "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(!out.stderr.is_empty());
+    }
+    let (out, _) = run(&IpcSettings::default(), &["ctl", "status", "--prefix", "bad prefix"]);
+    assert_eq!(code(&out), 2);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad prefix"));
+    let long = format!("/{}", "x".repeat(1100));
+    let (out, _) = run(&settings, &["ctl", "load-model", &long]);
+    assert_eq!(code(&out), 2);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("1101 bytes"));
+}
+
+#[test]
+fn ctl_without_a_daemon_exits_69_after_its_timeout() {
+    let settings = IpcSettings::isolated("ctlnone");
+    let start = Instant::now();
+    let (out, _) = run(&settings, &["ctl", "teach", "--timeout", "0.3"]);
+    assert_eq!(code(&out), 69);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no apprentice daemon is reachable"), "{err}");
+    assert!(out.stdout.is_empty());
+    assert!(start.elapsed() < Duration::from_secs(10));
+}
+
+#[test]
+fn diag_once_prints_the_published_status_and_json_streams_it() {
+    let options = FakeOptions { seq_base: 777, ..FakeOptions::default() };
+    let d = FakeDaemon::start(IpcSettings::isolated("diag"), options);
+    let out = apprentice(&d.settings, &["diag", "--once"]).output().unwrap();
+    assert_eq!(code(&out), 0, "{}", String::from_utf8_lossy(&out.stderr));
+    let s: Status = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(s.seq >= 777, "{s:?}");
+    assert_eq!(s.mode, Mode::Idle);
+
+    let mut child = apprentice(&d.settings, &["diag", "--json"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let (mut statuses, mut plan, mut event) = (0, false, false);
+    let start = Instant::now();
+    while statuses < 3 || !plan || !event {
+        assert!(start.elapsed() < T, "statuses {statuses} plan {plan} event {event}");
+        let line = lines.next().expect("stream ended").unwrap();
+        let v: serde_json::Value = serde_json::from_str(&line).unwrap();
+        if let Some(s) = v.get("status") {
+            let s: Status = serde_json::from_value(s.clone()).unwrap();
+            assert!(s.seq >= 777);
+            statuses += 1;
+        }
+        plan |= v.get("plan").is_some_and(|p| p["destination"] == serde_json::json!([1, 1]));
+        event |= v.get("event").is_some_and(|e| e["text"] == "fake daemon up");
+    }
+    // A closed pipe ends the stream cleanly.
+    drop(lines);
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(0));
+}
+
+#[test]
+fn diag_once_without_a_daemon_exits_69() {
+    let settings = IpcSettings::isolated("diagnone");
+    let out = apprentice(&settings, &["diag", "--once", "--timeout", "0.3"]).output().unwrap();
+    assert_eq!(code(&out), 69);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no apprentice daemon"));
+}
+
+#[test]
+fn teleop_from_piped_keys_feeds_the_deadman_and_stops_on_exit() {
+    let d = FakeDaemon::start(IpcSettings::isolated("teleop"), FakeOptions::default());
+    let mut child = apprentice(&d.settings, &["teleop", "--rate", "20"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    stdin.write_all(b"ww\x1b[D").unwrap();
+    stdin.flush().unwrap();
+    assert!(
+        d.wait_for(T, |l| l.teleop.last().is_some_and(|t| (t.v - 0.1).abs() < 1e-6
+            && (t.omega - 0.2).abs() < 1e-6)),
+        "{:?}",
+        d.log().teleop
+    );
+    // Held keys are re-sent at the rate (≥ 10 Hz): count over half a second.
+    let before = d.log().stats.teleop_received;
+    std::thread::sleep(Duration::from_millis(500));
+    let sent = d.log().stats.teleop_received - before;
+    assert!((7..=15).contains(&sent), "{sent} commands in 0.5 s at 20 Hz");
+
+    stdin.write_all(b"q").unwrap();
+    drop(stdin);
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(0));
+    assert!(d.wait_for(T, |l| l.teleop.last().is_some_and(|t| t.v == 0.0 && t.omega == 0.0)));
+    assert!(d.log().requests.iter().all(|r| *r != Request::Teach), "teleop sends no requests");
+}
+
+#[test]
+fn teleop_end_of_input_also_stops() {
+    let d = FakeDaemon::start(IpcSettings::isolated("teleof"), FakeOptions::default());
+    let mut child = apprentice(&d.settings, &["teleop"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    stdin.write_all(b"w").unwrap();
+    stdin.flush().unwrap();
+    assert!(d.wait_for(T, |l| l.teleop.last().is_some_and(|t| t.v > 0.0)));
+    drop(stdin);
+    assert_eq!(child.wait().unwrap().code(), Some(0));
+    assert!(d.wait_for(T, |l| l.teleop.last().is_some_and(|t| t.v == 0.0)));
+}
