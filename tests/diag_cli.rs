@@ -68,7 +68,10 @@ fn ctl_prints_the_answer_as_json_with_documented_exit_codes() {
     let dir = std::env::temp_dir().join(format!("apprentice-ctl-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("m.json"), "{}").unwrap();
-    let out = apprentice(s, &["ctl", "load-model", "m.json"]).current_dir(&dir).output().unwrap();
+    let out = apprentice(s, &["ctl", "load-model", "m.json"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(code(&out), 0, "{j}");
     assert_eq!(j["path"], dir.join("m.json").to_str().unwrap());
@@ -86,7 +89,17 @@ fn ctl_prints_the_answer_as_json_with_documented_exit_codes() {
     let kinds: Vec<&str> = d.log().requests.iter().map(|r| r.kind().as_str()).collect();
     assert_eq!(
         kinds,
-        ["teach", "auto", "block", "unblock", "load_model", "status", "halt", "reset", "stop"]
+        [
+            "teach",
+            "auto",
+            "block",
+            "unblock",
+            "load_model",
+            "status",
+            "halt",
+            "reset",
+            "stop"
+        ]
     );
 }
 
@@ -101,10 +114,18 @@ fn ctl_bad_arguments_exit_2_without_contacting_anyone() {
         &["ctl", "teach", "--timeout", "0"],
     ] {
         let (out, _) = run(&settings, args);
-        assert_eq!(code(&out), 2, "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        assert_eq!(
+            code(&out),
+            2,
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         assert!(!out.stderr.is_empty());
     }
-    let (out, _) = run(&IpcSettings::default(), &["ctl", "status", "--prefix", "bad prefix"]);
+    let (out, _) = run(
+        &IpcSettings::default(),
+        &["ctl", "status", "--prefix", "bad prefix"],
+    );
     assert_eq!(code(&out), 2);
     assert!(String::from_utf8_lossy(&out.stderr).contains("bad prefix"));
     let long = format!("/{}", "x".repeat(1100));
@@ -127,9 +148,14 @@ fn ctl_without_a_daemon_exits_69_after_its_timeout() {
 
 #[test]
 fn diag_once_prints_the_published_status_and_json_streams_it() {
-    let options = FakeOptions { seq_base: 777, ..FakeOptions::default() };
+    let options = FakeOptions {
+        seq_base: 777,
+        ..FakeOptions::default()
+    };
     let d = FakeDaemon::start(IpcSettings::isolated("diag"), options);
-    let out = apprentice(&d.settings, &["diag", "--once"]).output().unwrap();
+    let out = apprentice(&d.settings, &["diag", "--once"])
+        .output()
+        .unwrap();
     assert_eq!(code(&out), 0, "{}", String::from_utf8_lossy(&out.stderr));
     let s: Status = serde_json::from_slice(&out.stdout).unwrap();
     assert!(s.seq >= 777, "{s:?}");
@@ -143,7 +169,10 @@ fn diag_once_prints_the_published_status_and_json_streams_it() {
     let (mut statuses, mut plan, mut event) = (0, false, false);
     let start = Instant::now();
     while statuses < 3 || !plan || !event {
-        assert!(start.elapsed() < T, "statuses {statuses} plan {plan} event {event}");
+        assert!(
+            start.elapsed() < T,
+            "statuses {statuses} plan {plan} event {event}"
+        );
         let line = lines.next().expect("stream ended").unwrap();
         let v: serde_json::Value = serde_json::from_str(&line).unwrap();
         if let Some(s) = v.get("status") {
@@ -151,8 +180,12 @@ fn diag_once_prints_the_published_status_and_json_streams_it() {
             assert!(s.seq >= 777);
             statuses += 1;
         }
-        plan |= v.get("plan").is_some_and(|p| p["destination"] == serde_json::json!([1, 1]));
-        event |= v.get("event").is_some_and(|e| e["text"] == "fake daemon up");
+        plan |= v
+            .get("plan")
+            .is_some_and(|p| p["destination"] == serde_json::json!([1, 1]));
+        event |= v
+            .get("event")
+            .is_some_and(|e| e["text"] == "fake daemon up");
     }
     // A closed pipe ends the stream cleanly.
     drop(lines);
@@ -163,7 +196,9 @@ fn diag_once_prints_the_published_status_and_json_streams_it() {
 #[test]
 fn diag_once_without_a_daemon_exits_69() {
     let settings = IpcSettings::isolated("diagnone");
-    let out = apprentice(&settings, &["diag", "--once", "--timeout", "0.3"]).output().unwrap();
+    let out = apprentice(&settings, &["diag", "--once", "--timeout", "0.3"])
+        .output()
+        .unwrap();
     assert_eq!(code(&out), 69);
     assert!(String::from_utf8_lossy(&out.stderr).contains("no apprentice daemon"));
 }
@@ -180,7 +215,8 @@ fn teleop_from_piped_keys_feeds_the_deadman_and_stops_on_exit() {
     stdin.write_all(b"ww\x1b[D").unwrap();
     stdin.flush().unwrap();
     assert!(
-        d.wait_for(T, |l| l.teleop.last().is_some_and(|t| (t.v - 0.1).abs() < 1e-6
+        d.wait_for(T, |l| l.teleop.last().is_some_and(|t| (t.v - 0.1).abs()
+            < 1e-6
             && (t.omega - 0.2).abs() < 1e-6)),
         "{:?}",
         d.log().teleop
@@ -189,14 +225,24 @@ fn teleop_from_piped_keys_feeds_the_deadman_and_stops_on_exit() {
     let before = d.log().stats.teleop_received;
     std::thread::sleep(Duration::from_millis(500));
     let sent = d.log().stats.teleop_received - before;
-    assert!((7..=15).contains(&sent), "{sent} commands in 0.5 s at 20 Hz");
+    assert!(
+        (7..=15).contains(&sent),
+        "{sent} commands in 0.5 s at 20 Hz"
+    );
 
     stdin.write_all(b"q").unwrap();
     drop(stdin);
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(0));
-    assert!(d.wait_for(T, |l| l.teleop.last().is_some_and(|t| t.v == 0.0 && t.omega == 0.0)));
-    assert!(d.log().requests.iter().all(|r| *r != Request::Teach), "teleop sends no requests");
+    assert!(d.wait_for(T, |l| {
+        l.teleop
+            .last()
+            .is_some_and(|t| t.v == 0.0 && t.omega == 0.0)
+    }));
+    assert!(
+        d.log().requests.iter().all(|r| *r != Request::Teach),
+        "teleop sends no requests"
+    );
 }
 
 #[test]

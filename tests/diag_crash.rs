@@ -4,7 +4,9 @@
 //! The crashing daemon is this test binary re-run as a child, in `crashing_daemon_child`
 //! (ignored, so it runs only when the parent asks for it).
 
-use apprentice::diag::{ClientNode, DaemonEndpoint, EndpointSettings, IpcSettings, Request, Response};
+use apprentice::diag::{
+    ClientNode, DaemonEndpoint, EndpointSettings, IpcSettings, Request, Response,
+};
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -19,13 +21,18 @@ fn crashing_daemon_child() {
     let (Ok(prefix), Ok(root)) = (std::env::var(PREFIX_ENV), std::env::var(ROOT_ENV)) else {
         panic!("run by kill_9_of_the_daemon_leaves_the_domain_usable only");
     };
-    let settings = IpcSettings { prefix: Some(prefix), root: Some(root.into()), ..IpcSettings::default() };
+    let settings = IpcSettings {
+        prefix: Some(prefix),
+        root: Some(root.into()),
+        ..IpcSettings::default()
+    };
     let mut ep = DaemonEndpoint::create(&EndpointSettings::new(settings)).unwrap();
     println!("READY");
     loop {
         ep.wait(Duration::from_millis(10)).unwrap();
         while let Some(r) = ep.take_request().unwrap() {
-            r.respond(&Response::accepted("from the doomed daemon")).unwrap();
+            r.respond(&Response::accepted("from the doomed daemon"))
+                .unwrap();
         }
     }
 }
@@ -34,7 +41,13 @@ fn crashing_daemon_child() {
 fn kill_9_of_the_daemon_leaves_the_domain_usable() {
     let settings = IpcSettings::isolated("crash");
     let mut child = Command::new(std::env::current_exe().unwrap())
-        .args(["--exact", "crashing_daemon_child", "--ignored", "--nocapture", "--test-threads=1"])
+        .args([
+            "--exact",
+            "crashing_daemon_child",
+            "--ignored",
+            "--nocapture",
+            "--test-threads=1",
+        ])
         .env(PREFIX_ENV, settings.prefix.as_deref().unwrap())
         .env(ROOT_ENV, settings.root.as_ref().unwrap())
         .stdout(Stdio::piped())
@@ -45,11 +58,18 @@ fn kill_9_of_the_daemon_leaves_the_domain_usable() {
     let start = Instant::now();
     while !line.contains("READY") {
         line.clear();
-        assert!(out.read_line(&mut line).unwrap() > 0, "the child daemon did not start");
+        assert!(
+            out.read_line(&mut line).unwrap() > 0,
+            "the child daemon did not start"
+        );
         assert!(start.elapsed() < Duration::from_secs(20));
     }
     let node = ClientNode::new(&settings, "crash-client").unwrap();
-    let r = node.control(T).unwrap().request(&Request::Status, T).unwrap();
+    let r = node
+        .control(T)
+        .unwrap()
+        .request(&Request::Status, T)
+        .unwrap();
     assert_eq!(r.message, "from the doomed daemon");
 
     child.kill().unwrap(); // SIGKILL: no destructor runs, the ports stay registered
@@ -72,7 +92,8 @@ fn kill_9_of_the_daemon_leaves_the_domain_usable() {
         ep.wait(Duration::from_millis(10)).unwrap();
         while let Some(r) = ep.take_request().unwrap() {
             assert_eq!(r.request(), &Request::Teach);
-            r.respond(&Response::accepted("from the new daemon")).unwrap();
+            r.respond(&Response::accepted("from the new daemon"))
+                .unwrap();
             answered = true;
         }
     }

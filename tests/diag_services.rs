@@ -5,8 +5,8 @@ mod diag_common;
 
 use apprentice::diag::payload::{TeleopPayload, forge};
 use apprentice::diag::{
-    Cell, ClientNode, DaemonEndpoint, DiagError, EndpointSettings, ErrorCode, EventKind,
-    GridSize, IpcSettings, Mode, Request, RequestKind,
+    Cell, ClientNode, DaemonEndpoint, DiagError, EndpointSettings, ErrorCode, EventKind, GridSize,
+    IpcSettings, Mode, Request, RequestKind,
 };
 use diag_common::{Answering, FakeDaemon, FakeOptions};
 use iceoryx2_bb_container::vector::Vector;
@@ -43,11 +43,18 @@ fn every_request_kind_round_trips_and_reaches_the_daemon_in_order() {
     ];
     let mut kinds: Vec<RequestKind> = script.iter().map(|(r, _)| r.kind()).collect();
     kinds.sort_by_key(|k| k.code());
-    assert_eq!(kinds, RequestKind::ALL, "the script covers every request kind");
+    assert_eq!(
+        kinds,
+        RequestKind::ALL,
+        "the script covers every request kind"
+    );
     for (request, expected) in &script {
         let response = ctl.request(request, T).unwrap();
         assert!(response.is_accepted(), "{request}: {response:?}");
-        assert!(response.message.starts_with(expected), "{request}: {response:?}");
+        assert!(
+            response.message.starts_with(expected),
+            "{request}: {response:?}"
+        );
     }
     let sent: Vec<Request> = script.iter().map(|(r, _)| r.clone()).collect();
     assert_eq!(d.log().requests, sent);
@@ -61,7 +68,10 @@ fn every_request_kind_round_trips_and_reaches_the_daemon_in_order() {
         if s.mode == Mode::Ready && s.model.loaded {
             break;
         }
-        assert!(start.elapsed() < T, "status never showed the loaded model: {s:?}");
+        assert!(
+            start.elapsed() < T,
+            "status never showed the loaded model: {s:?}"
+        );
     }
 }
 
@@ -85,7 +95,11 @@ fn bad_requests_are_refused_with_a_message_and_never_reach_the_daemon() {
     // A cell outside the daemon's 10×10 grid (but inside the wire's range).
     let r = ctl.request(&Request::Block(Cell::new(12, 3)), T).unwrap();
     assert_eq!(r.error, Some(ErrorCode::CellOutOfGrid));
-    assert!(r.message.contains("(12,3)") && r.message.contains("10x10"), "{}", r.message);
+    assert!(
+        r.message.contains("(12,3)") && r.message.contains("10x10"),
+        "{}",
+        r.message
+    );
 
     let r = ctl.request_with(|p| p.kind = 77, T).unwrap();
     assert_eq!(r.error, Some(ErrorCode::BadRequest));
@@ -119,7 +133,9 @@ fn bad_requests_are_refused_with_a_message_and_never_reach_the_daemon() {
 
     let r = ctl.request(&Request::LoadModel(String::new()), T).unwrap();
     assert_eq!(r.error, Some(ErrorCode::PathEmpty));
-    let r = ctl.request(&Request::LoadModel("model.json".into()), T).unwrap();
+    let r = ctl
+        .request(&Request::LoadModel("model.json".into()), T)
+        .unwrap();
     assert_eq!(r.error, Some(ErrorCode::BadRequest));
     assert!(r.message.contains("not absolute"));
 
@@ -132,14 +148,22 @@ fn bad_requests_are_refused_with_a_message_and_never_reach_the_daemon() {
 
     // The daemon saw none of them, counted them, and still answers.
     assert!(ctl.request(&Request::Status, T).unwrap().is_accepted());
-    assert!(d.wait_for(T, |l| l.stats.rejected_requests == 6), "{:?}", d.log().stats);
+    assert!(
+        d.wait_for(T, |l| l.stats.rejected_requests == 6),
+        "{:?}",
+        d.log().stats
+    );
     assert_eq!(d.log().requests, [Request::Status]);
 }
 
 #[test]
 fn a_late_subscriber_gets_the_retained_status_plan_progress_and_events() {
     // The status is published exactly once, before any client exists.
-    let options = FakeOptions { status_period: None, seq_base: 4242, ..FakeOptions::default() };
+    let options = FakeOptions {
+        status_period: None,
+        seq_base: 4242,
+        ..FakeOptions::default()
+    };
     let d = FakeDaemon::start(IpcSettings::isolated("late"), options);
     std::thread::sleep(Duration::from_millis(100));
     let mut w = client(&d).watch(T).unwrap();
@@ -155,7 +179,12 @@ fn a_late_subscriber_gets_the_retained_status_plan_progress_and_events() {
     let progress = eventually(|| w.latest_progress().unwrap());
     assert_eq!(progress.iteration, 7);
     let events = eventually(|| Some(w.events().unwrap()).filter(|e| !e.is_empty()));
-    assert!(events.iter().any(|e| e.kind == EventKind::Info && e.text == "fake daemon up"), "{events:?}");
+    assert!(
+        events
+            .iter()
+            .any(|e| e.kind == EventKind::Info && e.text == "fake daemon up"),
+        "{events:?}"
+    );
 }
 
 /// Polls `f` until it yields something, failing the test after `T`.
@@ -197,28 +226,51 @@ fn teleop_commands_reach_the_daemon_and_non_finite_ones_are_dropped() {
     let mut tx = node.teleop(T).unwrap();
     tx.send(0.1, 0.0).unwrap();
     tx.send(0.2, -0.4).unwrap();
-    tx.send_raw(TeleopPayload { v: f32::NAN, omega: 0.0, seq: 99 }).unwrap();
-    assert!(tx.send(f32::INFINITY, 0.0).is_err(), "the sender refuses non-finite values too");
-    assert!(d.wait_for(T, |l| l.stats.teleop_invalid == 1 && l.stats.teleop_received == 2));
+    tx.send_raw(TeleopPayload {
+        v: f32::NAN,
+        omega: 0.0,
+        seq: 99,
+    })
+    .unwrap();
+    assert!(
+        tx.send(f32::INFINITY, 0.0).is_err(),
+        "the sender refuses non-finite values too"
+    );
+    assert!(d.wait_for(T, |l| l.stats.teleop_invalid == 1
+        && l.stats.teleop_received == 2));
     // The daemon takes the newest; with both in one batch it may only keep the second.
     let last = *d.log().teleop.last().unwrap();
     assert_eq!((last.v, last.omega, last.seq), (0.2, -0.4, 2));
     tx.stop().unwrap();
-    assert!(d.wait_for(T, |l| l.teleop.last().is_some_and(|t| t.v == 0.0 && t.seq == 3)));
+    assert!(d.wait_for(T, |l| {
+        l.teleop.last().is_some_and(|t| t.v == 0.0 && t.seq == 3)
+    }));
 }
 
 #[test]
 fn two_isolated_instances_run_side_by_side() {
     let a = FakeDaemon::start(
         IpcSettings::isolated("pa"),
-        FakeOptions { seq_base: 1_000_000, ..FakeOptions::default() },
+        FakeOptions {
+            seq_base: 1_000_000,
+            ..FakeOptions::default()
+        },
     );
     let b = FakeDaemon::start(
         IpcSettings::isolated("pb"),
-        FakeOptions { seq_base: 2_000_000, ..FakeOptions::default() },
+        FakeOptions {
+            seq_base: 2_000_000,
+            ..FakeOptions::default()
+        },
     );
     let (na, nb) = (client(&a), client(&b));
-    assert!(na.control(T).unwrap().request(&Request::Teach, T).unwrap().is_accepted());
+    assert!(
+        na.control(T)
+            .unwrap()
+            .request(&Request::Teach, T)
+            .unwrap()
+            .is_accepted()
+    );
     let mut wa = na.watch(T).unwrap();
     let mut wb = nb.watch(T).unwrap();
     let start = Instant::now();
@@ -252,15 +304,24 @@ fn without_a_daemon_clients_fail_cleanly_after_their_wait() {
     }
     let took = start.elapsed();
     assert!(took >= wait && took < Duration::from_secs(3), "{took:?}");
-    assert!(matches!(node.watch(wait), Err(DiagError::NotRunning { .. })));
-    assert!(matches!(node.teleop(wait), Err(DiagError::NotRunning { .. })));
+    assert!(matches!(
+        node.watch(wait),
+        Err(DiagError::NotRunning { .. })
+    ));
+    assert!(matches!(
+        node.teleop(wait),
+        Err(DiagError::NotRunning { .. })
+    ));
 }
 
 #[test]
 fn a_hung_daemon_times_out_and_a_dropped_request_is_answered_internal() {
     let hung = FakeDaemon::start(
         IpcSettings::isolated("hung"),
-        FakeOptions { answering: Answering::Never, ..FakeOptions::default() },
+        FakeOptions {
+            answering: Answering::Never,
+            ..FakeOptions::default()
+        },
     );
     let ctl = client(&hung).control(T).unwrap();
     let start = Instant::now();
@@ -270,9 +331,16 @@ fn a_hung_daemon_times_out_and_a_dropped_request_is_answered_internal() {
 
     let dropper = FakeDaemon::start(
         IpcSettings::isolated("drop"),
-        FakeOptions { answering: Answering::Drop, ..FakeOptions::default() },
+        FakeOptions {
+            answering: Answering::Drop,
+            ..FakeOptions::default()
+        },
     );
-    let r = client(&dropper).control(T).unwrap().request(&Request::Teach, T).unwrap();
+    let r = client(&dropper)
+        .control(T)
+        .unwrap()
+        .request(&Request::Teach, T)
+        .unwrap();
     assert_eq!(r.error, Some(ErrorCode::Internal));
     assert!(r.message.contains("teach"), "{}", r.message);
 }
@@ -287,5 +355,12 @@ fn a_second_daemon_in_the_same_domain_is_refused_by_name() {
         Ok(_) => panic!("two daemons in one domain"),
     }
     // The first one is unharmed.
-    assert!(client(&d).control(T).unwrap().request(&Request::Status, T).unwrap().is_accepted());
+    assert!(
+        client(&d)
+            .control(T)
+            .unwrap()
+            .request(&Request::Status, T)
+            .unwrap()
+            .is_accepted()
+    );
 }

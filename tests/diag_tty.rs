@@ -22,11 +22,22 @@ fn pty() -> Pty {
     let (mut m, mut s) = (0, 0);
     // SAFETY: openpty writes two descriptors; null name/termios/winsize are allowed.
     let rc = unsafe {
-        libc::openpty(&mut m, &mut s, std::ptr::null_mut(), std::ptr::null(), std::ptr::null())
+        libc::openpty(
+            &mut m,
+            &mut s,
+            std::ptr::null_mut(),
+            std::ptr::null(),
+            std::ptr::null(),
+        )
     };
     assert_eq!(rc, 0, "openpty: {}", std::io::Error::last_os_error());
     // SAFETY: both descriptors are fresh and owned here.
-    unsafe { Pty { master: File::from_raw_fd(m), slave: OwnedFd::from_raw_fd(s) } }
+    unsafe {
+        Pty {
+            master: File::from_raw_fd(m),
+            slave: OwnedFd::from_raw_fd(s),
+        }
+    }
 }
 
 fn lflag(fd: &OwnedFd) -> libc::tcflag_t {
@@ -50,7 +61,11 @@ fn drain(master: &mut File, until: impl Fn(&str) -> bool) -> String {
     let start = Instant::now();
     let mut buf = [0u8; 4096];
     while start.elapsed() < T {
-        let mut pfd = libc::pollfd { fd: master.as_raw_fd(), events: libc::POLLIN, revents: 0 };
+        let mut pfd = libc::pollfd {
+            fd: master.as_raw_fd(),
+            events: libc::POLLIN,
+            revents: 0,
+        };
         // SAFETY: one valid pollfd.
         if unsafe { libc::poll(&mut pfd, 1, 50) } > 0 {
             match master.read(&mut buf) {
@@ -81,11 +96,17 @@ fn teleop_puts_the_terminal_in_raw_mode_and_restores_it() {
     // Wait for the prompt: by then raw mode is on.
     let shown = drain(&mut p.master, |s| s.contains("q quit"));
     assert!(shown.contains("v +0.00 m/s"), "{shown:?}");
-    assert_eq!(lflag(&p.slave) & (libc::ICANON | libc::ECHO), 0, "raw mode while driving");
+    assert_eq!(
+        lflag(&p.slave) & (libc::ICANON | libc::ECHO),
+        0,
+        "raw mode while driving"
+    );
 
     // No Enter needed: single keys act at once, arrows included.
     p.master.write_all(b"w\x1b[A").unwrap();
-    assert!(d.wait_for(T, |l| l.teleop.last().is_some_and(|t| (t.v - 0.1).abs() < 1e-6)));
+    assert!(d.wait_for(T, |l| {
+        l.teleop.last().is_some_and(|t| (t.v - 0.1).abs() < 1e-6)
+    }));
     let shown = drain(&mut p.master, |s| s.contains("v +0.10"));
     assert!(shown.contains("v +0.10 m/s"), "{shown:?}");
 
@@ -125,11 +146,16 @@ fn diag_live_view_redraws_and_ends_cleanly_on_sigint() {
         .spawn()
         .unwrap();
     // Several frames: each starts with cursor-home.
-    let shown = drain(&mut p.master, |s| s.matches("\x1b[H").count() >= 3 && s.contains("IDLE"));
+    let shown = drain(&mut p.master, |s| {
+        s.matches("\x1b[H").count() >= 3 && s.contains("IDLE")
+    });
     assert!(shown.contains("\x1b[?25l"), "cursor hidden");
     assert!(shown.contains("IDLE"), "{shown:?}");
     assert!(shown.contains("fake daemon up"), "events shown: {shown:?}");
-    assert!(shown.contains("rev 1: 3 cells to (1,1)"), "plan shown: {shown:?}");
+    assert!(
+        shown.contains("rev 1: 3 cells to (1,1)"),
+        "plan shown: {shown:?}"
+    );
     // SAFETY: signalling our own child.
     unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
     let rest = drain(&mut p.master, |s| s.contains("\x1b[?25h"));

@@ -10,13 +10,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-/// Exit code: the daemon refused the request.
-pub const REJECTED: u8 = 1;
-/// Exit code: no daemon reachable (sysexits EX_UNAVAILABLE).
-pub const UNAVAILABLE: u8 = 69;
-
 #[derive(clap::Args, Debug)]
-#[command(after_help = "Exit status: 0 accepted, 1 refused, 2 bad arguments, 69 daemon not reachable.")]
+#[command(
+    after_help = "Exit status: 0 accepted, 1 refused, 2 bad arguments, 69 daemon not reachable."
+)]
 pub struct Args {
     #[command(subcommand)]
     action: Action,
@@ -135,7 +132,11 @@ pub fn run(args: Args) -> ExitCode {
                 out["status"] = serde_json::to_value(s).unwrap_or(serde_json::Value::Null);
             }
             println!("{out}");
-            if response.is_accepted() { ExitCode::SUCCESS } else { ExitCode::from(REJECTED) }
+            if response.is_accepted() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(super::exit::REJECTED)
+            }
         }
         Err(DiagError::Encode(e)) => bad_input(&e),
         Err(e @ DiagError::Settings(_)) => bad_input(&e.to_string()),
@@ -143,7 +144,7 @@ pub fn run(args: Args) -> ExitCode {
         // another payload version): all mean "no daemon to talk to".
         Err(e) => {
             eprintln!("apprentice ctl: {e}");
-            ExitCode::from(UNAVAILABLE)
+            ExitCode::from(super::exit::UNAVAILABLE)
         }
     }
 }
@@ -186,8 +187,13 @@ mod tests {
 
     #[test]
     fn a_relative_model_path_is_made_absolute_here() {
-        let r = request_of(&Action::LoadModel { path: "m.json".into() }).unwrap();
-        let Request::LoadModel(p) = r else { panic!("{r:?}") };
+        let r = request_of(&Action::LoadModel {
+            path: "m.json".into(),
+        })
+        .unwrap();
+        let Request::LoadModel(p) = r else {
+            panic!("{r:?}")
+        };
         assert!(p.starts_with('/') && p.ends_with("/m.json"), "{p}");
     }
 

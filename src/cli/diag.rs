@@ -11,7 +11,7 @@ use std::io::Write;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use super::ctl::UNAVAILABLE;
+use super::exit::UNAVAILABLE;
 
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Exit status: 0 done, 2 bad arguments, 69 daemon not reachable.")]
@@ -92,7 +92,10 @@ fn once(node: &ClientNode, timeout: Duration) -> Result<(), DiagError> {
     let mut watcher = node.watch(timeout)?;
     let status = watcher
         .wait_status(timeout.saturating_sub(start.elapsed()))
-        .map_err(|_| DiagError::NotRunning { domain: node.domain().to_owned(), waited: timeout })?;
+        .map_err(|_| DiagError::NotRunning {
+            domain: node.domain().to_owned(),
+            waited: timeout,
+        })?;
     let json = serde_json::to_string(&status).map_err(|e| DiagError::Decode(e.to_string()))?;
     println!("{json}");
     Ok(())
@@ -148,7 +151,7 @@ impl CursorGuard {
 
 impl Drop for CursorGuard {
     fn drop(&mut self) {
-        print!("\x1b[?25h\n");
+        println!("\x1b[?25h");
         let _ = std::io::stdout().flush();
     }
 }
@@ -156,12 +159,17 @@ impl Drop for CursorGuard {
 fn live(node: &ClientNode, period: Duration, color: bool) -> Result<(), DiagError> {
     let _ = terminal::install_termination_flag();
     let _cursor = CursorGuard::hide();
-    let mut view = ViewState { domain: node.domain().to_owned(), ..ViewState::default() };
+    let mut view = ViewState {
+        domain: node.domain().to_owned(),
+        ..ViewState::default()
+    };
     let mut watcher: Option<Watcher> = None;
     let mut last_status = Instant::now();
     let mut last_attempt: Option<Instant> = None;
     while !terminal::termination_requested() {
-        if watcher.is_none() && last_attempt.is_none_or(|t| t.elapsed() >= Duration::from_millis(500)) {
+        if watcher.is_none()
+            && last_attempt.is_none_or(|t| t.elapsed() >= Duration::from_millis(500))
+        {
             last_attempt = Some(Instant::now());
             match node.watch(Duration::ZERO) {
                 Ok(w) => watcher = Some(w),
@@ -193,7 +201,11 @@ fn live(node: &ClientNode, period: Duration, color: bool) -> Result<(), DiagErro
         }
         frame.push_str("\x1b[J");
         let mut out = std::io::stdout().lock();
-        if out.write_all(frame.as_bytes()).and_then(|()| out.flush()).is_err() {
+        if out
+            .write_all(frame.as_bytes())
+            .and_then(|()| out.flush())
+            .is_err()
+        {
             return Ok(());
         }
         drop(out);
@@ -201,7 +213,9 @@ fn live(node: &ClientNode, period: Duration, color: bool) -> Result<(), DiagErro
         // Sleep in slices so a signal ends the view promptly.
         let until = Instant::now() + period;
         while Instant::now() < until && !terminal::termination_requested() {
-            std::thread::sleep(Duration::from_millis(20).min(until.saturating_duration_since(Instant::now())));
+            std::thread::sleep(
+                Duration::from_millis(20).min(until.saturating_duration_since(Instant::now())),
+            );
         }
     }
     Ok(())

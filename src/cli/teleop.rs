@@ -15,11 +15,13 @@ use std::io::Write;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use super::ctl::UNAVAILABLE;
+use super::exit::UNAVAILABLE;
 
 #[derive(clap::Args, Debug)]
-#[command(after_help = "Keys: ↑/W faster, ↓/S slower, ←/A turn left, →/D turn right, space stop, q quit.\n\
-                        Exit status: 0 done, 2 bad arguments, 69 daemon not reachable.")]
+#[command(
+    after_help = "Keys: ↑/W faster, ↓/S slower, ←/A turn left, →/D turn right, space stop, q quit.\n\
+                        Exit status: 0 done, 2 bad arguments, 69 daemon not reachable."
+)]
 pub struct Args {
     /// Speed change per key press, m/s.
     #[arg(long, default_value_t = 0.05, value_parser = positive)]
@@ -66,7 +68,10 @@ pub fn run(args: Args) -> ExitCode {
         }
     };
     if !(args.timeout.is_finite() && args.timeout > 0.0) {
-        eprintln!("apprentice teleop: --timeout {} is not a positive number of seconds", args.timeout);
+        eprintln!(
+            "apprentice teleop: --timeout {} is not a positive number of seconds",
+            args.timeout
+        );
         return ExitCode::from(super::exit::BAD_INPUT);
     }
     let limits = TeleopLimits {
@@ -75,8 +80,10 @@ pub fn run(args: Args) -> ExitCode {
         v_max: args.v_max,
         omega_max: args.omega_max,
     };
-    let sender = ClientNode::new(&settings, "apprentice-teleop")
-        .and_then(|node| node.teleop(Duration::from_secs_f64(args.timeout)).map(|s| (node, s)));
+    let sender = ClientNode::new(&settings, "apprentice-teleop").and_then(|node| {
+        node.teleop(Duration::from_secs_f64(args.timeout))
+            .map(|s| (node, s))
+    });
     let (_node, mut sender) = match sender {
         Ok(v) => v,
         Err(e) => {
@@ -100,7 +107,12 @@ pub fn run(args: Args) -> ExitCode {
     } else {
         None
     };
-    let result = drive(&mut sender, limits, Duration::from_secs_f64(1.0 / args.rate), interactive);
+    let result = drive(
+        &mut sender,
+        limits,
+        Duration::from_secs_f64(1.0 / args.rate),
+        interactive,
+    );
     // Always end with a stop, whatever happened.
     let stopped = sender.stop();
     drop(raw);
@@ -135,8 +147,11 @@ fn drive(
         }
         let wait = next_send.saturating_duration_since(Instant::now());
         let mut changed = false;
-        let readable = terminal::wait_readable(libc::STDIN_FILENO, wait)
-            .map_err(|e| DiagError::Port { what: "keyboard", reason: e.to_string() })?;
+        let readable =
+            terminal::wait_readable(libc::STDIN_FILENO, wait).map_err(|e| DiagError::Port {
+                what: "keyboard",
+                reason: e.to_string(),
+            })?;
         if readable {
             match terminal::read_available(libc::STDIN_FILENO, &mut buf) {
                 Ok(Some(0)) => return Ok(()), // end of input
@@ -151,7 +166,12 @@ fn drive(
                     }
                 }
                 Ok(None) => {}
-                Err(e) => return Err(DiagError::Port { what: "keyboard", reason: e.to_string() }),
+                Err(e) => {
+                    return Err(DiagError::Port {
+                        what: "keyboard",
+                        reason: e.to_string(),
+                    });
+                }
             }
         }
         if changed || Instant::now() >= next_send {

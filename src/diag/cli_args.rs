@@ -79,22 +79,42 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("apprentice-ipcargs-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let file = dir.join("apprentice.toml");
-        std::fs::write(&file, "[kobuki]\nport = \"/dev/kobuki\"\n[ipc]\nprefix = \"robot_\"\n")
-            .unwrap();
-        let args = IpcArgs { config: Some(file.clone()), ..Default::default() };
+        std::fs::write(
+            &file,
+            "[kobuki]\nport = \"/dev/kobuki\"\n[ipc]\nprefix = \"robot_\"\n",
+        )
+        .unwrap();
+        let args = IpcArgs {
+            config: Some(file.clone()),
+            ..Default::default()
+        };
         assert_eq!(args.settings().unwrap().prefix.as_deref(), Some("robot_"));
-        let args = IpcArgs { config: Some(file.clone()), prefix: Some("x_".into()), ..Default::default() };
+        let args = IpcArgs {
+            config: Some(file.clone()),
+            prefix: Some("x_".into()),
+            ..Default::default()
+        };
         assert_eq!(args.settings().unwrap().prefix.as_deref(), Some("x_"));
 
         std::fs::write(&file, "[ipc]\nprefx = \"robot_\"\n").unwrap();
-        let err = IpcArgs { config: Some(file.clone()), ..Default::default() }.settings().unwrap_err();
+        let err = IpcArgs {
+            config: Some(file.clone()),
+            ..Default::default()
+        }
+        .settings()
+        .unwrap_err();
         assert!(err.contains("prefx"), "{err}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
     fn a_bad_prefix_is_a_bad_argument() {
-        let err = IpcArgs { prefix: Some("a b".into()), ..Default::default() }.settings().unwrap_err();
+        let err = IpcArgs {
+            prefix: Some("a b".into()),
+            ..Default::default()
+        }
+        .settings()
+        .unwrap_err();
         assert!(err.contains("\"a b\""), "{err}");
     }
 }

@@ -4,11 +4,11 @@
 //! [`DiagError::NotRunning`] once the wait runs out. Like the daemon's, these ports are not
 //! `Send`; use them on the thread that made them.
 
-use super::error::DiagError;
 use super::domain::{self, IpcSettings};
+use super::error::DiagError;
 use super::payload::{
-    ControlRequestPayload, ControlResponsePayload, EventPayload, LearnProgressPayload,
-    PlanPayload, StatusPayload, TeleopPayload,
+    ControlRequestPayload, ControlResponsePayload, EventPayload, LearnProgressPayload, PlanPayload,
+    StatusPayload, TeleopPayload,
 };
 use super::services::{self, Access, Opened};
 use super::types::{Event, LearnProgress, Plan, Request, Response, Status, Teleop};
@@ -53,7 +53,10 @@ impl ClientNode {
                 return Ok(f);
             }
             if start.elapsed() >= wait {
-                return Err(DiagError::NotRunning { domain: self.domain.clone(), waited: wait });
+                return Err(DiagError::NotRunning {
+                    domain: self.domain.clone(),
+                    waited: wait,
+                });
             }
             std::thread::sleep(OPEN_RETRY.min(wait.saturating_sub(start.elapsed())));
         }
@@ -63,10 +66,14 @@ impl ClientNode {
     pub fn control(&self, wait: Duration) -> Result<ControlClient, DiagError> {
         let control = self.open(wait, |n| services::control(n, Access::Open))?;
         let wake = self.open(wait, |n| services::wake(n, Access::Open))?;
-        let client =
-            control.client_builder().create().map_err(|e| DiagError::port("control client", e))?;
-        let notifier =
-            wake.notifier_builder().create().map_err(|e| DiagError::port("wake notifier", e))?;
+        let client = control
+            .client_builder()
+            .create()
+            .map_err(|e| DiagError::port("control client", e))?;
+        let notifier = wake
+            .notifier_builder()
+            .create()
+            .map_err(|e| DiagError::port("wake notifier", e))?;
         Ok(ControlClient {
             client,
             notifier,
@@ -98,11 +105,21 @@ impl ClientNode {
     pub fn teleop(&self, wait: Duration) -> Result<TeleopSender, DiagError> {
         let teleop = self.open(wait, |n| services::teleop(n, Access::Open))?;
         let wake = self.open(wait, |n| services::wake(n, Access::Open))?;
-        let publisher =
-            teleop.publisher_builder().create().map_err(|e| DiagError::port("teleop publisher", e))?;
-        let notifier =
-            wake.notifier_builder().create().map_err(|e| DiagError::port("wake notifier", e))?;
-        Ok(TeleopSender { publisher, notifier, seq: 0, _teleop: teleop, _wake: wake })
+        let publisher = teleop
+            .publisher_builder()
+            .create()
+            .map_err(|e| DiagError::port("teleop publisher", e))?;
+        let notifier = wake
+            .notifier_builder()
+            .create()
+            .map_err(|e| DiagError::port("wake notifier", e))?;
+        Ok(TeleopSender {
+            publisher,
+            notifier,
+            seq: 0,
+            _teleop: teleop,
+            _wake: wake,
+        })
     }
 }
 
@@ -119,7 +136,10 @@ impl ControlClient {
     /// Sends `request` and waits up to `timeout` for the answer. A request that does not fit
     /// the wire (an overlong path) is refused here and nothing is sent.
     pub fn request(&self, request: &Request, timeout: Duration) -> Result<Response, DiagError> {
-        self.send_filled(|p| p.write(request).map_err(|e| DiagError::Encode(e.0)), timeout)
+        self.send_filled(
+            |p| p.write(request).map_err(|e| DiagError::Encode(e.0)),
+            timeout,
+        )
     }
 
     /// The low-level form: `fill` writes the request payload in place. Lets tests and tools
@@ -143,7 +163,10 @@ impl ControlClient {
         fill: impl FnOnce(&mut ControlRequestPayload) -> Result<(), DiagError>,
         timeout: Duration,
     ) -> Result<Response, DiagError> {
-        let mut request = self.client.loan_uninit().map_err(|e| DiagError::port("control client", e))?;
+        let mut request = self
+            .client
+            .loan_uninit()
+            .map_err(|e| DiagError::port("control client", e))?;
         // SAFETY: the loaned chunk is aligned and sized for the payload; placement_default
         // initialises every field before `assume_init`.
         let mut request = unsafe {
@@ -152,21 +175,32 @@ impl ControlClient {
         };
         // On failure the loan is dropped unsent.
         fill(request.payload_mut())?;
-        let pending = request.send().map_err(|e| DiagError::port("control client", e))?;
+        let pending = request
+            .send()
+            .map_err(|e| DiagError::port("control client", e))?;
         if pending.number_of_server_connections() == 0 {
             // The service exists (a client still holds it) but no daemon serves it.
-            return Err(DiagError::NotRunning { domain: self.domain.clone(), waited: Duration::ZERO });
+            return Err(DiagError::NotRunning {
+                domain: self.domain.clone(),
+                waited: Duration::ZERO,
+            });
         }
         // Best effort: without the ring the daemon still sees the request at its next tick.
-        let _ = self.notifier.notify_with_custom_event_id(EventId::new(services::WAKE_CONTROL));
+        let _ = self
+            .notifier
+            .notify_with_custom_event_id(EventId::new(services::WAKE_CONTROL));
 
         let start = Instant::now();
         let mut pause = Duration::from_micros(20);
         loop {
-            if let Some(response) =
-                pending.receive().map_err(|e| DiagError::port("control response", e))?
+            if let Some(response) = pending
+                .receive()
+                .map_err(|e| DiagError::port("control response", e))?
             {
-                return response.payload().read().map_err(|e| DiagError::Decode(e.to_string()));
+                return response
+                    .payload()
+                    .read()
+                    .map_err(|e| DiagError::Decode(e.to_string()));
             }
             if !pending.is_connected() {
                 return Err(DiagError::Disconnected);
@@ -200,7 +234,11 @@ impl Watcher {
     /// Every status received since the last call, oldest first.
     pub fn statuses(&mut self) -> Result<Vec<Status>, DiagError> {
         let mut out = Vec::new();
-        while let Some(s) = self.status.receive().map_err(|e| DiagError::port("status", e))? {
+        while let Some(s) = self
+            .status
+            .receive()
+            .map_err(|e| DiagError::port("status", e))?
+        {
             out.push(Status::try_from(s.payload()).map_err(|e| DiagError::Decode(e.to_string()))?);
         }
         Ok(out)
@@ -228,8 +266,16 @@ impl Watcher {
     /// The newest plan since the last call.
     pub fn latest_plan(&mut self) -> Result<Option<Plan>, DiagError> {
         let mut latest = None;
-        while let Some(s) = self.plan.receive().map_err(|e| DiagError::port("plan", e))? {
-            latest = Some(s.payload().read().map_err(|e| DiagError::Decode(e.to_string()))?);
+        while let Some(s) = self
+            .plan
+            .receive()
+            .map_err(|e| DiagError::port("plan", e))?
+        {
+            latest = Some(
+                s.payload()
+                    .read()
+                    .map_err(|e| DiagError::Decode(e.to_string()))?,
+            );
         }
         Ok(latest)
     }
@@ -237,8 +283,16 @@ impl Watcher {
     /// The newest learning progress since the last call.
     pub fn latest_progress(&mut self) -> Result<Option<LearnProgress>, DiagError> {
         let mut latest = None;
-        while let Some(s) = self.learn.receive().map_err(|e| DiagError::port("learn", e))? {
-            latest = Some(s.payload().read().map_err(|e| DiagError::Decode(e.to_string()))?);
+        while let Some(s) = self
+            .learn
+            .receive()
+            .map_err(|e| DiagError::port("learn", e))?
+        {
+            latest = Some(
+                s.payload()
+                    .read()
+                    .map_err(|e| DiagError::Decode(e.to_string()))?,
+            );
         }
         Ok(latest)
     }
@@ -246,8 +300,16 @@ impl Watcher {
     /// Every event since the last call, oldest first.
     pub fn events(&mut self) -> Result<Vec<Event>, DiagError> {
         let mut out = Vec::new();
-        while let Some(s) = self.events.receive().map_err(|e| DiagError::port("events", e))? {
-            out.push(s.payload().read().map_err(|e| DiagError::Decode(e.to_string()))?);
+        while let Some(s) = self
+            .events
+            .receive()
+            .map_err(|e| DiagError::port("events", e))?
+        {
+            out.push(
+                s.payload()
+                    .read()
+                    .map_err(|e| DiagError::Decode(e.to_string()))?,
+            );
         }
         Ok(out)
     }
@@ -267,14 +329,22 @@ impl TeleopSender {
     /// values are refused here (the daemon would drop them anyway).
     pub fn send(&mut self, v: f32, omega: f32) -> Result<u32, DiagError> {
         if !v.is_finite() || !omega.is_finite() {
-            return Err(DiagError::Encode(format!("teleop v={v} omega={omega} is not finite")));
+            return Err(DiagError::Encode(format!(
+                "teleop v={v} omega={omega} is not finite"
+            )));
         }
         self.seq = self.seq.wrapping_add(1);
-        let cmd = Teleop { v, omega, seq: self.seq };
+        let cmd = Teleop {
+            v,
+            omega,
+            seq: self.seq,
+        };
         self.publisher
             .send_copy(TeleopPayload::from(cmd))
             .map_err(|e| DiagError::port("teleop publisher", e))?;
-        let _ = self.notifier.notify_with_custom_event_id(EventId::new(services::WAKE_TELEOP));
+        let _ = self
+            .notifier
+            .notify_with_custom_event_id(EventId::new(services::WAKE_TELEOP));
         Ok(self.seq)
     }
 
@@ -286,7 +356,9 @@ impl TeleopSender {
     /// Publishes a raw payload, for tests of the daemon's input checks.
     #[doc(hidden)]
     pub fn send_raw(&mut self, payload: TeleopPayload) -> Result<(), DiagError> {
-        self.publisher.send_copy(payload).map_err(|e| DiagError::port("teleop publisher", e))?;
+        self.publisher
+            .send_copy(payload)
+            .map_err(|e| DiagError::port("teleop publisher", e))?;
         Ok(())
     }
 }

@@ -43,7 +43,10 @@ pub struct IpcSettings {
 impl IpcSettings {
     /// Just a prefix on top of the defaults.
     pub fn with_prefix(prefix: impl Into<String>) -> Self {
-        Self { prefix: Some(prefix.into()), ..Self::default() }
+        Self {
+            prefix: Some(prefix.into()),
+            ..Self::default()
+        }
     }
 
     /// A domain no other instance uses: a unique prefix and a root in the temporary
@@ -54,12 +57,20 @@ impl IpcSettings {
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0, |d| d.subsec_nanos());
-        let tag: String = tag.chars().filter(|c| c.is_ascii_alphanumeric()).take(6).collect();
+        let tag: String = tag
+            .chars()
+            .filter(|c| c.is_ascii_alphanumeric())
+            .take(6)
+            .collect();
         // Short: iceoryx2 puts Unix sockets at root + prefix + a 39-digit id (108-byte limit).
         // The prefix alone separates domains; the root is shared by all isolated instances.
         let prefix = format!("ap_{tag}_{}_{n}_{:x}_", std::process::id(), nanos & 0xffff);
         let root = std::env::temp_dir().join("apx-iox2");
-        Self { iceoryx2_config: None, prefix: Some(prefix), root: Some(root) }
+        Self {
+            iceoryx2_config: None,
+            prefix: Some(prefix),
+            root: Some(root),
+        }
     }
 
     /// A short human description, for messages ("prefix iox2_ in /tmp/iceoryx2/").
@@ -80,7 +91,10 @@ impl IpcSettings {
                 })?;
                 // Read it ourselves first: iceoryx2 only reports *that* it failed.
                 let contents = std::fs::read_to_string(file).map_err(|e| {
-                    DiagError::Settings(format!("cannot read iceoryx2 config {}: {e}", file.display()))
+                    DiagError::Settings(format!(
+                        "cannot read iceoryx2 config {}: {e}",
+                        file.display()
+                    ))
                 })?;
                 if let Err(e) = toml::from_str::<toml::Table>(&contents) {
                     return Err(DiagError::Settings(format!(
@@ -89,7 +103,9 @@ impl IpcSettings {
                     )));
                 }
                 let path = FilePath::new(text.as_bytes()).map_err(|e| {
-                    DiagError::Settings(format!("iceoryx2_config {text:?} is not a usable path: {e:?}"))
+                    DiagError::Settings(format!(
+                        "iceoryx2_config {text:?} is not a usable path: {e:?}"
+                    ))
                 })?;
                 Config::from_file(&path).map_err(|e| {
                     DiagError::Settings(format!(
@@ -101,7 +117,9 @@ impl IpcSettings {
         };
         if let Some(prefix) = &self.prefix {
             if prefix.is_empty()
-                || !prefix.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+                || !prefix
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
             {
                 return Err(DiagError::Settings(format!(
                     "prefix {prefix:?}: use only letters, digits, '-', '_' and '.'"
@@ -117,7 +135,9 @@ impl IpcSettings {
                 .ok_or_else(|| DiagError::Settings(format!("root {root:?} is not UTF-8")))?
                 .to_owned();
             if !text.starts_with('/') {
-                return Err(DiagError::Settings(format!("root {text:?} must be an absolute path")));
+                return Err(DiagError::Settings(format!(
+                    "root {text:?} must be an absolute path"
+                )));
             }
             if !text.ends_with('/') {
                 text.push('/');
@@ -127,7 +147,8 @@ impl IpcSettings {
             })?;
             config.global.set_root_path(&path);
         }
-        let socket_path = config.global.root_path().len() + config.global.prefix.len() + SOCKET_NAME;
+        let socket_path =
+            config.global.root_path().len() + config.global.prefix.len() + SOCKET_NAME;
         if socket_path > SOCKET_PATH_MAX {
             return Err(DiagError::Settings(format!(
                 "root {} with prefix {} is too long: iceoryx2's socket paths would be {socket_path} bytes, Unix allows {SOCKET_PATH_MAX}",
@@ -141,14 +162,18 @@ impl IpcSettings {
 
 /// "prefix P in ROOT".
 pub fn describe(config: &Config) -> String {
-    format!("domain prefix {} in {}", config.global.prefix, config.global.root_path())
+    format!(
+        "domain prefix {} in {}",
+        config.global.prefix,
+        config.global.root_path()
+    )
 }
 
 /// Creates a node that installs no signal handlers (the daemon and the clients handle
 /// SIGINT/SIGTERM themselves; iceoryx2's handler has kept processes from exiting).
 pub(crate) fn create_node(config: &Config, name: &str) -> Result<Node<ipc::Service>, DiagError> {
-    let node_name = NodeName::new(name)
-        .map_err(|e| DiagError::Node(format!("node name {name:?}: {e:?}")))?;
+    let node_name =
+        NodeName::new(name).map_err(|e| DiagError::Node(format!("node name {name:?}: {e:?}")))?;
     ensure_root_exists(config)?;
     NodeBuilder::new()
         .name(&node_name)
@@ -172,7 +197,10 @@ fn node_failure(e: NodeCreationFailure, config: &Config) -> String {
 fn ensure_root_exists(config: &Config) -> Result<(), DiagError> {
     let root = std::path::Path::new(config.global.root_path().to_string().as_str()).to_owned();
     std::fs::create_dir_all(&root).map_err(|e| {
-        DiagError::Settings(format!("cannot create the iceoryx2 root {}: {e}", root.display()))
+        DiagError::Settings(format!(
+            "cannot create the iceoryx2 root {}: {e}",
+            root.display()
+        ))
     })
 }
 
@@ -238,13 +266,19 @@ mod tests {
     fn bad_prefix_root_and_config_file_are_refused_by_name() {
         let e = IpcSettings::with_prefix("a/b").to_iceoryx2().unwrap_err();
         assert!(e.to_string().contains("\"a/b\""), "{e}");
-        let e = IpcSettings { root: Some(format!("/tmp/{}", "d".repeat(80)).into()), ..Default::default() }
-            .to_iceoryx2()
-            .unwrap_err();
+        let e = IpcSettings {
+            root: Some(format!("/tmp/{}", "d".repeat(80)).into()),
+            ..Default::default()
+        }
+        .to_iceoryx2()
+        .unwrap_err();
         assert!(e.to_string().contains("too long"), "{e}");
-        let e = IpcSettings { root: Some("rel/dir".into()), ..Default::default() }
-            .to_iceoryx2()
-            .unwrap_err();
+        let e = IpcSettings {
+            root: Some("rel/dir".into()),
+            ..Default::default()
+        }
+        .to_iceoryx2()
+        .unwrap_err();
         assert!(e.to_string().contains("absolute"), "{e}");
         let e = IpcSettings {
             iceoryx2_config: Some("/nonexistent/iceoryx2.toml".into()),
@@ -266,7 +300,10 @@ mod tests {
     #[test]
     fn the_shipped_iceoryx2_config_loads_and_keeps_the_default_domain() {
         let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/iceoryx2.toml");
-        let s = IpcSettings { iceoryx2_config: Some(file), ..Default::default() };
+        let s = IpcSettings {
+            iceoryx2_config: Some(file),
+            ..Default::default()
+        };
         let c = s.to_iceoryx2().unwrap();
         // Clients without settings use the built-in defaults: the file must name the same
         // domain, or they would not find a daemon started with it.

@@ -21,11 +21,11 @@
 //! # Ok::<(), apprentice::diag::DiagError>(())
 //! ```
 
-use super::error::DiagError;
 use super::domain::{self, IpcSettings};
+use super::error::DiagError;
 use super::payload::{
-    ControlRequestPayload, ControlResponsePayload, EventPayload, LearnProgressPayload,
-    PlanPayload, StatusPayload, TeleopPayload,
+    ControlRequestPayload, ControlResponsePayload, EventPayload, LearnProgressPayload, PlanPayload,
+    StatusPayload, TeleopPayload,
 };
 use super::services::{self, Access};
 use super::types::{Event, GridSize, LearnProgress, Plan, Request, Response, Status, Teleop};
@@ -54,7 +54,12 @@ pub struct EndpointSettings {
 
 impl EndpointSettings {
     pub fn new(ipc: IpcSettings) -> Self {
-        Self { ipc, grid: None, node_name: "apprentice-daemon".into(), attempts: 5 }
+        Self {
+            ipc,
+            grid: None,
+            node_name: "apprentice-daemon".into(),
+            attempts: 5,
+        }
     }
 }
 
@@ -79,8 +84,7 @@ pub enum Wake {
     Interrupted,
 }
 
-type ControlServer =
-    Server<ipc::Service, ControlRequestPayload, (), ControlResponsePayload, ()>;
+type ControlServer = Server<ipc::Service, ControlRequestPayload, (), ControlResponsePayload, ()>;
 type ControlActive =
     ActiveRequest<ipc::Service, ControlRequestPayload, (), ControlResponsePayload, ()>;
 
@@ -141,11 +145,36 @@ impl DaemonEndpoint {
                 reason: format!("{e:?} (is another apprentice daemon serving {domain_ref}?)"),
             }
         };
-        let status = make(&node, n, || s._status.publisher_builder().create(), busy("status publisher"))?;
-        let plan = make(&node, n, || s._plan.publisher_builder().create(), busy("plan publisher"))?;
-        let learn = make(&node, n, || s._learn.publisher_builder().create(), busy("learn publisher"))?;
-        let events = make(&node, n, || s._events.publisher_builder().create(), busy("events publisher"))?;
-        let server = make(&node, n, || s._control.server_builder().create(), busy("control server"))?;
+        let status = make(
+            &node,
+            n,
+            || s._status.publisher_builder().create(),
+            busy("status publisher"),
+        )?;
+        let plan = make(
+            &node,
+            n,
+            || s._plan.publisher_builder().create(),
+            busy("plan publisher"),
+        )?;
+        let learn = make(
+            &node,
+            n,
+            || s._learn.publisher_builder().create(),
+            busy("learn publisher"),
+        )?;
+        let events = make(
+            &node,
+            n,
+            || s._events.publisher_builder().create(),
+            busy("events publisher"),
+        )?;
+        let server = make(
+            &node,
+            n,
+            || s._control.server_builder().create(),
+            busy("control server"),
+        )?;
         let teleop = make(
             &node,
             n,
@@ -214,7 +243,10 @@ impl DaemonEndpoint {
     /// answered with an error response here and never returned.
     pub fn take_request(&mut self) -> Result<Option<IncomingRequest>, DiagError> {
         loop {
-            let Some(active) = self.server.receive().map_err(|e| DiagError::port("control server", e))?
+            let Some(active) = self
+                .server
+                .receive()
+                .map_err(|e| DiagError::port("control server", e))?
             else {
                 return Ok(None);
             };
@@ -222,7 +254,10 @@ impl DaemonEndpoint {
             match validate(active.payload(), self.grid) {
                 Ok(request) => {
                     tracing::debug!(%request, "control request");
-                    return Ok(Some(IncomingRequest { request, active: Some(active) }));
+                    return Ok(Some(IncomingRequest {
+                        request,
+                        active: Some(active),
+                    }));
                 }
                 Err(rejection) => {
                     self.stats.rejected_requests += 1;
@@ -239,8 +274,10 @@ impl DaemonEndpoint {
     /// non-finite velocity are dropped (and counted).
     pub fn latest_teleop(&mut self) -> Result<Option<Teleop>, DiagError> {
         let mut latest = None;
-        while let Some(sample) =
-            self.teleop.receive().map_err(|e| DiagError::port("teleop subscriber", e))?
+        while let Some(sample) = self
+            .teleop
+            .receive()
+            .map_err(|e| DiagError::port("teleop subscriber", e))?
         {
             match Teleop::try_from(sample.payload()) {
                 Ok(t) => {
@@ -310,7 +347,9 @@ fn publish_in_place<T: Debug + ZeroCopySend + PlacementDefault>(
     what: &'static str,
     fill: impl FnOnce(&mut T) -> Result<(), DiagError>,
 ) -> Result<(), DiagError> {
-    let mut sample = publisher.loan_uninit().map_err(|e| DiagError::port(what, e))?;
+    let mut sample = publisher
+        .loan_uninit()
+        .map_err(|e| DiagError::port(what, e))?;
     // SAFETY: the loaned chunk is aligned and sized for a `T`; placement_default initialises
     // every field, after which the sample holds a valid `T`.
     let mut sample = unsafe {
@@ -323,14 +362,18 @@ fn publish_in_place<T: Debug + ZeroCopySend + PlacementDefault>(
 }
 
 fn respond(active: &ControlActive, response: &Response) -> Result<(), DiagError> {
-    let mut sample = active.loan_uninit().map_err(|e| DiagError::port("control response", e))?;
+    let mut sample = active
+        .loan_uninit()
+        .map_err(|e| DiagError::port("control response", e))?;
     // SAFETY: as in `publish_in_place`.
     let mut sample = unsafe {
         ControlResponsePayload::placement_default(sample.payload_mut().as_mut_ptr());
         sample.assume_init()
     };
     sample.payload_mut().write(response);
-    sample.send().map_err(|e| DiagError::port("control response", e))
+    sample
+        .send()
+        .map_err(|e| DiagError::port("control response", e))
 }
 
 /// A validated control request waiting for its answer. It may be held (on the IPC thread)
@@ -364,7 +407,10 @@ impl Drop for IncomingRequest {
         if let Some(active) = self.active.take() {
             let r = Response::rejected(
                 super::types::ErrorCode::Internal,
-                format!("the daemon dropped the request {} without answering", self.request),
+                format!(
+                    "the daemon dropped the request {} without answering",
+                    self.request
+                ),
             );
             let _ = respond(&active, &r);
         }
@@ -373,6 +419,8 @@ impl Drop for IncomingRequest {
 
 impl std::fmt::Debug for IncomingRequest {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("IncomingRequest").field("request", &self.request).finish()
+        f.debug_struct("IncomingRequest")
+            .field("request", &self.request)
+            .finish()
     }
 }

@@ -10,7 +10,10 @@ pub enum DiagError {
     /// The iceoryx2 node could not be created.
     Node(String),
     /// A service could not be created or opened.
-    Service { service: &'static str, reason: String },
+    Service {
+        service: &'static str,
+        reason: String,
+    },
     /// A port could not be created or used.
     Port { what: &'static str, reason: String },
     /// No daemon serves this domain: its services did not appear within `waited`.
@@ -38,7 +41,11 @@ impl fmt::Display for DiagError {
                 waited.as_secs_f64()
             ),
             Self::NoAnswer { waited } => {
-                write!(f, "the daemon did not answer within {:.1} s", waited.as_secs_f64())
+                write!(
+                    f,
+                    "the daemon did not answer within {:.1} s",
+                    waited.as_secs_f64()
+                )
             }
             Self::Disconnected => f.write_str("the daemon went away before answering"),
             Self::Encode(m) => write!(f, "cannot send: {m}"),
@@ -52,10 +59,16 @@ impl std::error::Error for DiagError {}
 impl DiagError {
     /// Whether this means "the daemon is not there" (the clients' exit code 69).
     pub fn is_unreachable(&self) -> bool {
-        matches!(self, Self::NotRunning { .. } | Self::NoAnswer { .. } | Self::Disconnected)
+        matches!(
+            self,
+            Self::NotRunning { .. } | Self::NoAnswer { .. } | Self::Disconnected
+        )
     }
 
     pub(crate) fn port(what: &'static str, e: impl fmt::Debug) -> Self {
-        Self::Port { what, reason: format!("{e:?}") }
+        Self::Port {
+            what,
+            reason: format!("{e:?}"),
+        }
     }
 }

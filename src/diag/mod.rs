@@ -17,9 +17,9 @@
 
 pub mod cli_args;
 pub mod client;
+pub mod domain;
 pub mod endpoint;
 pub mod error;
-pub mod domain;
 pub mod payload;
 pub mod services;
 pub mod teleop_keys;
@@ -29,7 +29,7 @@ pub mod validate;
 pub mod view;
 
 pub use client::{ClientNode, ControlClient, TeleopSender, Watcher};
+pub use domain::{IpcSettings, route_iceoryx2_logs_into_tracing};
 pub use endpoint::{DaemonEndpoint, EndpointSettings, EndpointStats, IncomingRequest, Wake};
 pub use error::DiagError;
-pub use domain::{IpcSettings, route_iceoryx2_logs_into_tracing};
 pub use types::*;

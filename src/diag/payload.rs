@@ -45,7 +45,10 @@ impl fmt::Display for DecodeError {
 impl std::error::Error for DecodeError {}
 
 fn bad(field: &'static str, problem: impl Into<String>) -> DecodeError {
-    DecodeError { field, problem: problem.into() }
+    DecodeError {
+        field,
+        problem: problem.into(),
+    }
 }
 
 fn code<T>(field: &'static str, raw: u8, from: fn(u8) -> Option<T>) -> Result<T, DecodeError> {
@@ -120,13 +123,19 @@ pub struct CellPayload {
 
 impl From<Cell> for CellPayload {
     fn from(c: Cell) -> Self {
-        Self { col: c.col, row: c.row }
+        Self {
+            col: c.col,
+            row: c.row,
+        }
     }
 }
 
 impl From<CellPayload> for Cell {
     fn from(c: CellPayload) -> Self {
-        Cell { col: c.col, row: c.row }
+        Cell {
+            col: c.col,
+            row: c.row,
+        }
     }
 }
 
@@ -141,7 +150,10 @@ pub struct OptCellPayload {
 impl From<Option<Cell>> for OptCellPayload {
     fn from(c: Option<Cell>) -> Self {
         match c {
-            Some(c) => Self { valid: 1, cell: c.into() },
+            Some(c) => Self {
+                valid: 1,
+                cell: c.into(),
+            },
             None => Self::default(),
         }
     }
@@ -210,13 +222,21 @@ pub struct PercentilesPayload {
 
 impl From<Percentiles> for PercentilesPayload {
     fn from(p: Percentiles) -> Self {
-        Self { p50_us: p.p50, p99_us: p.p99, max_us: p.max }
+        Self {
+            p50_us: p.p50,
+            p99_us: p.p99,
+            max_us: p.max,
+        }
     }
 }
 
 impl From<PercentilesPayload> for Percentiles {
     fn from(p: PercentilesPayload) -> Self {
-        Self { p50: p.p50_us, p99: p.p99_us, max: p.max_us }
+        Self {
+            p50: p.p50_us,
+            p99: p.p99_us,
+            max: p.max_us,
+        }
     }
 }
 
@@ -236,11 +256,17 @@ const CENTRE: u8 = 0x02;
 const LEFT: u8 = 0x04;
 
 fn sides_mask(s: Sides) -> u8 {
-    (if s.right { RIGHT } else { 0 }) | (if s.centre { CENTRE } else { 0 }) | (if s.left { LEFT } else { 0 })
+    (if s.right { RIGHT } else { 0 })
+        | (if s.centre { CENTRE } else { 0 })
+        | (if s.left { LEFT } else { 0 })
 }
 
 fn sides(mask: u8) -> Sides {
-    Sides { left: mask & LEFT != 0, centre: mask & CENTRE != 0, right: mask & RIGHT != 0 }
+    Sides {
+        left: mask & LEFT != 0,
+        centre: mask & CENTRE != 0,
+        right: mask & RIGHT != 0,
+    }
 }
 
 // Wheel drop: right 0x01, left 0x02 (as the Kobuki reports it).
@@ -249,7 +275,10 @@ fn wheels_mask(w: Wheels) -> u8 {
 }
 
 fn wheels(mask: u8) -> Wheels {
-    Wheels { left: mask & 0x02 != 0, right: mask & 0x01 != 0 }
+    Wheels {
+        left: mask & 0x02 != 0,
+        right: mask & 0x01 != 0,
+    }
 }
 
 fn buttons_mask(b: Buttons) -> u8 {
@@ -257,7 +286,11 @@ fn buttons_mask(b: Buttons) -> u8 {
 }
 
 fn buttons(mask: u8) -> Buttons {
-    Buttons { b0: mask & 0x01 != 0, b1: mask & 0x02 != 0, b2: mask & 0x04 != 0 }
+    Buttons {
+        b0: mask & 0x01 != 0,
+        b1: mask & 0x02 != 0,
+        b2: mask & 0x04 != 0,
+    }
 }
 
 /// `apprentice/status`.
@@ -343,7 +376,11 @@ impl TryFrom<&StatusPayload> for Status {
                 x: p.pose.x,
                 y: p.pose.y,
                 theta: p.pose.theta,
-                quality: code("status.pose.quality", p.pose.quality, PoseQuality::from_code)?,
+                quality: code(
+                    "status.pose.quality",
+                    p.pose.quality,
+                    PoseQuality::from_code,
+                )?,
                 fix_age_ms: p.pose.fix_age_ms,
             },
             cell: p.cell.into(),
@@ -353,8 +390,14 @@ impl TryFrom<&StatusPayload> for Status {
             cliff: sides(p.cliff),
             wheel_drop: wheels(p.wheel_drop),
             buttons: buttons(p.buttons),
-            serial: Serial { kobuki: p.kobuki.into(), stargazer: p.stargazer.into() },
-            timing: LoopTiming { period_us: p.period.into(), loop_us: p.loop_time.into() },
+            serial: Serial {
+                kobuki: p.kobuki.into(),
+                stargazer: p.stargazer.into(),
+            },
+            timing: LoopTiming {
+                period_us: p.period.into(),
+                loop_us: p.loop_time.into(),
+            },
             learning: code("status.learning", p.learning, LearnState::from_code)?,
             model: ModelSummary {
                 loaded: is_set(p.model.loaded),
@@ -585,7 +628,11 @@ pub struct TeleopPayload {
 
 impl From<Teleop> for TeleopPayload {
     fn from(t: Teleop) -> Self {
-        Self { v: t.v, omega: t.omega, seq: t.seq }
+        Self {
+            v: t.v,
+            omega: t.omega,
+            seq: t.seq,
+        }
     }
 }
 
@@ -598,9 +645,16 @@ impl TryFrom<&TeleopPayload> for Teleop {
             return Err(bad("teleop.v", format!("{} is not a finite speed", p.v)));
         }
         if !p.omega.is_finite() {
-            return Err(bad("teleop.omega", format!("{} is not a finite turn rate", p.omega)));
+            return Err(bad(
+                "teleop.omega",
+                format!("{} is not a finite turn rate", p.omega),
+            ));
         }
-        Ok(Self { v: p.v, omega: p.omega, seq: p.seq })
+        Ok(Self {
+            v: p.v,
+            omega: p.omega,
+            seq: p.seq,
+        })
     }
 }
 
@@ -611,7 +665,7 @@ pub mod forge {
 
     // `StaticVec<u8, N>` is `#[repr(C)] { data: [u8; N], len: u64 }` (its documented,
     // C++-compatible layout); with N a multiple of 8 there is no padding after `len`.
-    const _: () = assert!(PATH_CAPACITY % 8 == 0);
+    const _: () = assert!(PATH_CAPACITY.is_multiple_of(8));
     const _: () = assert!(size_of::<Text<PATH_CAPACITY>>() == PATH_CAPACITY + 8);
 
     /// Overwrites the length field of the request's path with `len`, as a broken or hostile
@@ -638,14 +692,35 @@ mod tests {
             uptime_ms: 123_456,
             mode: Mode::Halted,
             halt_reason: Some(HaltReason::WheelDrop),
-            pose: Pose { x: 1.5, y: -2.25, theta: 0.75, quality: PoseQuality::Fused, fix_age_ms: 40 },
+            pose: Pose {
+                x: 1.5,
+                y: -2.25,
+                theta: 0.75,
+                quality: PoseQuality::Fused,
+                fix_age_ms: 40,
+            },
             cell: Some(Cell::new(3, 9)),
             battery_v: 15.5,
             charging: true,
-            bumper: Sides { left: true, centre: false, right: true },
-            cliff: Sides { left: false, centre: true, right: false },
-            wheel_drop: Wheels { left: false, right: true },
-            buttons: Buttons { b0: true, b1: false, b2: true },
+            bumper: Sides {
+                left: true,
+                centre: false,
+                right: true,
+            },
+            cliff: Sides {
+                left: false,
+                centre: true,
+                right: false,
+            },
+            wheel_drop: Wheels {
+                left: false,
+                right: true,
+            },
+            buttons: Buttons {
+                b0: true,
+                b1: false,
+                b2: true,
+            },
             serial: Serial {
                 kobuki: SerialCounters {
                     connected: true,
@@ -655,11 +730,22 @@ mod tests {
                     malformed: 4,
                     reconnects: 5,
                 },
-                stargazer: SerialCounters { frames: 9, ..SerialCounters::default() },
+                stargazer: SerialCounters {
+                    frames: 9,
+                    ..SerialCounters::default()
+                },
             },
             timing: LoopTiming {
-                period_us: Percentiles { p50: 20_000, p99: 20_500, max: 21_000 },
-                loop_us: Percentiles { p50: 100, p99: 300, max: 900 },
+                period_us: Percentiles {
+                    p50: 20_000,
+                    p99: 20_500,
+                    max: 21_000,
+                },
+                loop_us: Percentiles {
+                    p50: 100,
+                    p99: 300,
+                    max: 900,
+                },
             },
             learning: LearnState::Failed,
             model: ModelSummary {
@@ -691,7 +777,10 @@ mod tests {
         assert!(e.problem.contains("42"));
         let mut p = StatusPayload::from(&busy_status());
         p.halt_reason = 250;
-        assert_eq!(Status::try_from(&p).unwrap_err().field, "status.halt_reason");
+        assert_eq!(
+            Status::try_from(&p).unwrap_err().field,
+            "status.halt_reason"
+        );
         // Any non-zero flag byte is "true", never undefined behaviour.
         p.halt_reason = 0;
         p.charging = 0xff;
@@ -715,8 +804,9 @@ mod tests {
 
     #[test]
     fn a_full_100x100_plan_round_trips() {
-        let all: Vec<Cell> =
-            (0..100u16).flat_map(|r| (0..100u16).map(move |c| Cell::new(c, r))).collect();
+        let all: Vec<Cell> = (0..100u16)
+            .flat_map(|r| (0..100u16).map(move |c| Cell::new(c, r)))
+            .collect();
         let plan = Plan {
             grid: Some(GridSize::new(100, 100)),
             revision: 3,
@@ -729,7 +819,10 @@ mod tests {
         p.write(&plan).unwrap();
         assert_eq!(p.read(), Ok(plan));
 
-        let too_many = Plan { path: vec![Cell::new(0, 0); MAX_CELLS + 1], ..Plan::default() };
+        let too_many = Plan {
+            path: vec![Cell::new(0, 0); MAX_CELLS + 1],
+            ..Plan::default()
+        };
         let e = p.write(&too_many).unwrap_err();
         assert!(e.0.contains("plan.path"), "{e}");
     }
@@ -738,14 +831,26 @@ mod tests {
     fn long_text_is_cut_at_a_character_boundary() {
         let text = "é".repeat(TEXT_CAPACITY); // 2 bytes each
         let mut p = boxed_default::<EventPayload>();
-        p.write(&Event { uptime_ms: 1, kind: EventKind::Warning, text });
+        p.write(&Event {
+            uptime_ms: 1,
+            kind: EventKind::Warning,
+            text,
+        });
         let e = p.read().unwrap();
         assert_eq!(e.text.len(), TEXT_CAPACITY);
         assert!(e.text.chars().all(|c| c == 'é'));
         let mut p = boxed_default::<EventPayload>();
-        p.write(&Event { uptime_ms: 1, kind: EventKind::Warning, text: format!("a{}", "é".repeat(200)) });
+        p.write(&Event {
+            uptime_ms: 1,
+            kind: EventKind::Warning,
+            text: format!("a{}", "é".repeat(200)),
+        });
         let t = p.read().unwrap().text;
-        assert_eq!(t.len(), TEXT_CAPACITY - 1, "a 2-byte char straddling the end is dropped");
+        assert_eq!(
+            t.len(),
+            TEXT_CAPACITY - 1,
+            "a 2-byte char straddling the end is dropped"
+        );
     }
 
     #[test]
@@ -760,7 +865,10 @@ mod tests {
         let mut p = boxed_default::<LearnProgressPayload>();
         p.write(&lp);
         assert_eq!(p.read(), Ok(lp));
-        for r in [Response::accepted("ok"), Response::rejected(ErrorCode::WrongMode, "not now")] {
+        for r in [
+            Response::accepted("ok"),
+            Response::rejected(ErrorCode::WrongMode, "not now"),
+        ] {
             let mut p = boxed_default::<ControlResponsePayload>();
             p.write(&r);
             assert_eq!(p.read(), Ok(r));
@@ -769,11 +877,25 @@ mod tests {
 
     #[test]
     fn non_finite_teleop_is_refused() {
-        let ok = TeleopPayload { v: 0.2, omega: -0.5, seq: 4 };
-        assert_eq!(Teleop::try_from(&ok), Ok(Teleop { v: 0.2, omega: -0.5, seq: 4 }));
+        let ok = TeleopPayload {
+            v: 0.2,
+            omega: -0.5,
+            seq: 4,
+        };
+        assert_eq!(
+            Teleop::try_from(&ok),
+            Ok(Teleop {
+                v: 0.2,
+                omega: -0.5,
+                seq: 4
+            })
+        );
         for bad in [
             TeleopPayload { v: f32::NAN, ..ok },
-            TeleopPayload { omega: f32::INFINITY, ..ok },
+            TeleopPayload {
+                omega: f32::INFINITY,
+                ..ok
+            },
         ] {
             assert!(Teleop::try_from(&bad).is_err());
         }

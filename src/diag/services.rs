@@ -4,8 +4,8 @@
 
 use super::error::DiagError;
 use super::payload::{
-    ControlRequestPayload, ControlResponsePayload, EventPayload, LearnProgressPayload,
-    PlanPayload, StatusPayload, TeleopPayload,
+    ControlRequestPayload, ControlResponsePayload, EventPayload, LearnProgressPayload, PlanPayload,
+    StatusPayload, TeleopPayload,
 };
 use iceoryx2::prelude::{Node, ServiceName, ZeroCopySend, ipc};
 use iceoryx2::service::builder::event::EventOpenError;
@@ -56,8 +56,10 @@ struct PubSubQos {
 }
 
 fn name(service: &'static str) -> Result<ServiceName, DiagError> {
-    ServiceName::new(service)
-        .map_err(|e| DiagError::Service { service, reason: format!("invalid name: {e:?}") })
+    ServiceName::new(service).map_err(|e| DiagError::Service {
+        service,
+        reason: format!("invalid name: {e:?}"),
+    })
 }
 
 fn pubsub<T: Debug + ZeroCopySend>(
@@ -80,7 +82,9 @@ fn pubsub<T: Debug + ZeroCopySend>(
     let failed = |reason: String| DiagError::Service { service, reason };
     match access {
         Access::Create => builder.open_or_create().map(Opened::Ready).map_err(|e| {
-            failed(format!("cannot create or open: {e:?} (an older daemon version still running?)"))
+            failed(format!(
+                "cannot create or open: {e:?} (an older daemon version still running?)"
+            ))
         }),
         Access::Open => match builder.open() {
             Ok(f) => Ok(Opened::Ready(f)),
@@ -95,7 +99,8 @@ fn pubsub<T: Debug + ZeroCopySend>(
 
 pub(crate) type StatusService = publish_subscribe::PortFactory<ipc::Service, StatusPayload, ()>;
 pub(crate) type PlanService = publish_subscribe::PortFactory<ipc::Service, PlanPayload, ()>;
-pub(crate) type LearnService = publish_subscribe::PortFactory<ipc::Service, LearnProgressPayload, ()>;
+pub(crate) type LearnService =
+    publish_subscribe::PortFactory<ipc::Service, LearnProgressPayload, ()>;
 pub(crate) type EventsService = publish_subscribe::PortFactory<ipc::Service, EventPayload, ()>;
 pub(crate) type TeleopService = publish_subscribe::PortFactory<ipc::Service, TeleopPayload, ()>;
 pub(crate) type ControlService = request_response::PortFactory<
@@ -107,24 +112,48 @@ pub(crate) type ControlService = request_response::PortFactory<
 >;
 pub(crate) type WakeService = event::PortFactory<ipc::Service>;
 
-pub(crate) fn status(node: &Node<ipc::Service>, a: Access) -> Result<Opened<StatusService>, DiagError> {
+pub(crate) fn status(
+    node: &Node<ipc::Service>,
+    a: Access,
+) -> Result<Opened<StatusService>, DiagError> {
     // Buffer 16: `diag --json` streams every sample even when it reads at a few Hz.
-    let qos = PubSubQos { history: 1, buffer: 16, max_subscribers: 16, max_publishers: 1 };
+    let qos = PubSubQos {
+        history: 1,
+        buffer: 16,
+        max_subscribers: 16,
+        max_publishers: 1,
+    };
     pubsub(node, STATUS, qos, a)
 }
 
 pub(crate) fn plan(node: &Node<ipc::Service>, a: Access) -> Result<Opened<PlanService>, DiagError> {
     // 120 kB a sample: keep the buffers small.
-    let qos = PubSubQos { history: 1, buffer: 2, max_subscribers: 8, max_publishers: 1 };
+    let qos = PubSubQos {
+        history: 1,
+        buffer: 2,
+        max_subscribers: 8,
+        max_publishers: 1,
+    };
     pubsub(node, PLAN, qos, a)
 }
 
-pub(crate) fn learn(node: &Node<ipc::Service>, a: Access) -> Result<Opened<LearnService>, DiagError> {
-    let qos = PubSubQos { history: 1, buffer: 8, max_subscribers: 8, max_publishers: 1 };
+pub(crate) fn learn(
+    node: &Node<ipc::Service>,
+    a: Access,
+) -> Result<Opened<LearnService>, DiagError> {
+    let qos = PubSubQos {
+        history: 1,
+        buffer: 8,
+        max_subscribers: 8,
+        max_publishers: 1,
+    };
     pubsub(node, LEARN, qos, a)
 }
 
-pub(crate) fn events(node: &Node<ipc::Service>, a: Access) -> Result<Opened<EventsService>, DiagError> {
+pub(crate) fn events(
+    node: &Node<ipc::Service>,
+    a: Access,
+) -> Result<Opened<EventsService>, DiagError> {
     let qos = PubSubQos {
         history: EVENT_HISTORY,
         buffer: 2 * EVENT_HISTORY,
@@ -134,13 +163,24 @@ pub(crate) fn events(node: &Node<ipc::Service>, a: Access) -> Result<Opened<Even
     pubsub(node, EVENTS, qos, a)
 }
 
-pub(crate) fn teleop(node: &Node<ipc::Service>, a: Access) -> Result<Opened<TeleopService>, DiagError> {
+pub(crate) fn teleop(
+    node: &Node<ipc::Service>,
+    a: Access,
+) -> Result<Opened<TeleopService>, DiagError> {
     // No history: a restarted daemon must never act on an old velocity command.
-    let qos = PubSubQos { history: 0, buffer: 4, max_subscribers: 4, max_publishers: 8 };
+    let qos = PubSubQos {
+        history: 0,
+        buffer: 4,
+        max_subscribers: 4,
+        max_publishers: 8,
+    };
     pubsub(node, TELEOP, qos, a)
 }
 
-pub(crate) fn control(node: &Node<ipc::Service>, a: Access) -> Result<Opened<ControlService>, DiagError> {
+pub(crate) fn control(
+    node: &Node<ipc::Service>,
+    a: Access,
+) -> Result<Opened<ControlService>, DiagError> {
     let service = CONTROL;
     let builder = node
         .service_builder(&name(service)?)

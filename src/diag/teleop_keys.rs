@@ -95,7 +95,12 @@ pub struct TeleopLimits {
 
 impl Default for TeleopLimits {
     fn default() -> Self {
-        Self { v_step: 0.05, omega_step: 0.2, v_max: 0.5, omega_max: 1.6 }
+        Self {
+            v_step: 0.05,
+            omega_step: 0.2,
+            v_max: 0.5,
+            omega_max: 1.6,
+        }
     }
 }
 
@@ -109,7 +114,11 @@ pub struct TeleopState {
 
 impl TeleopState {
     pub fn new(limits: TeleopLimits) -> Self {
-        Self { limits, v_steps: 0, omega_steps: 0 }
+        Self {
+            limits,
+            v_steps: 0,
+            omega_steps: 0,
+        }
     }
 
     /// Applies a key; returns false for `Quit`.
@@ -165,11 +174,26 @@ mod tests {
     fn letters_arrows_and_modified_arrows_decode() {
         assert_eq!(
             keys(b"wsad q\x03"),
-            [Key::Faster, Key::Slower, Key::Left, Key::Right, Key::Stop, Key::Quit, Key::Quit]
+            [
+                Key::Faster,
+                Key::Slower,
+                Key::Left,
+                Key::Right,
+                Key::Stop,
+                Key::Quit,
+                Key::Quit
+            ]
         );
         assert_eq!(
             keys(b"\x1b[A\x1b[B\x1b[C\x1b[D\x1bOA\x1b[1;5C"),
-            [Key::Faster, Key::Slower, Key::Right, Key::Left, Key::Faster, Key::Right]
+            [
+                Key::Faster,
+                Key::Slower,
+                Key::Right,
+                Key::Left,
+                Key::Faster,
+                Key::Right
+            ]
         );
         // Unknown sequences and bytes are ignored; a lone ESC does not eat the next key.
         assert_eq!(keys(b"\x1b[5~z\x1bw"), [Key::Faster]);

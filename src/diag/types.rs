@@ -309,7 +309,13 @@ pub struct Pose {
 
 impl Default for Pose {
     fn default() -> Self {
-        Self { x: 0.0, y: 0.0, theta: 0.0, quality: PoseQuality::Unknown, fix_age_ms: u32::MAX }
+        Self {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+            quality: PoseQuality::Unknown,
+            fix_age_ms: u32::MAX,
+        }
     }
 }
 
@@ -398,7 +404,13 @@ pub struct ModelSummary {
 
 impl Default for ModelSummary {
     fn default() -> Self {
-        Self { loaded: false, basis: Basis::None, order: 0, reproduced: false, demo_cells: 0 }
+        Self {
+            loaded: false,
+            basis: Basis::None,
+            order: 0,
+            reproduced: false,
+            demo_cells: 0,
+        }
     }
 }
 
@@ -546,11 +558,17 @@ pub struct Response {
 
 impl Response {
     pub fn accepted(message: impl Into<String>) -> Self {
-        Self { error: None, message: message.into() }
+        Self {
+            error: None,
+            message: message.into(),
+        }
     }
 
     pub fn rejected(code: ErrorCode, message: impl Into<String>) -> Self {
-        Self { error: Some(code), message: message.into() }
+        Self {
+            error: Some(code),
+            message: message.into(),
+        }
     }
 
     pub fn is_accepted(&self) -> bool {

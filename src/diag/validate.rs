@@ -9,7 +9,10 @@ use iceoryx2_bb_container::vector::Vector;
 /// Decodes and checks `payload` against the grid the daemon currently drives on.
 /// `grid` is `None` when no grid is known (no model, no configuration yet): then cells are
 /// checked against the wire limit only, and the daemon decides.
-pub fn validate(payload: &ControlRequestPayload, grid: Option<GridSize>) -> Result<Request, Response> {
+pub fn validate(
+    payload: &ControlRequestPayload,
+    grid: Option<GridSize>,
+) -> Result<Request, Response> {
     let Some(kind) = RequestKind::from_code(payload.kind) else {
         return Err(Response::rejected(
             ErrorCode::BadRequest,
@@ -58,7 +61,10 @@ fn model_path(payload: &ControlRequestPayload) -> Result<String, Response> {
         )
     })?;
     if len == 0 {
-        return Err(Response::rejected(ErrorCode::PathEmpty, "the model path is empty"));
+        return Err(Response::rejected(
+            ErrorCode::PathEmpty,
+            "the model path is empty",
+        ));
     }
     let bytes = payload.path.as_slice();
     let path = std::str::from_utf8(bytes).map_err(|e| {
@@ -80,7 +86,9 @@ fn model_path(payload: &ControlRequestPayload) -> Result<String, Response> {
     if !path.starts_with('/') {
         return Err(Response::rejected(
             ErrorCode::BadRequest,
-            format!("the model path {path:?} is not absolute (the daemon's working directory is not yours)"),
+            format!(
+                "the model path {path:?} is not absolute (the daemon's working directory is not yours)"
+            ),
         ));
     }
     Ok(path.to_owned())
@@ -131,7 +139,10 @@ mod tests {
         p.cell.col = 99;
         assert!(validate(&p, None).is_ok());
         p.cell.col = 100;
-        assert_eq!(validate(&p, None).unwrap_err().error, Some(ErrorCode::CellOutOfGrid));
+        assert_eq!(
+            validate(&p, None).unwrap_err().error,
+            Some(ErrorCode::CellOutOfGrid)
+        );
     }
 
     #[test]
@@ -143,11 +154,17 @@ mod tests {
         assert!(err.message.contains("200"));
 
         let p = payload(RequestKind::LoadModel);
-        assert_eq!(validate(&p, None).unwrap_err().error, Some(ErrorCode::PathEmpty));
+        assert_eq!(
+            validate(&p, None).unwrap_err().error,
+            Some(ErrorCode::PathEmpty)
+        );
 
         let mut p = payload(RequestKind::LoadModel);
         p.path.extend_from_slice(b"models/a.json").unwrap();
-        assert_eq!(validate(&p, None).unwrap_err().error, Some(ErrorCode::BadRequest));
+        assert_eq!(
+            validate(&p, None).unwrap_err().error,
+            Some(ErrorCode::BadRequest)
+        );
 
         let mut p = payload(RequestKind::LoadModel);
         p.path.extend_from_slice(b"/tmp/\xffbad").unwrap();
@@ -157,7 +174,10 @@ mod tests {
 
         let mut p = payload(RequestKind::LoadModel);
         p.path.extend_from_slice(b"/tmp/a\0b").unwrap();
-        assert_eq!(validate(&p, None).unwrap_err().error, Some(ErrorCode::BadRequest));
+        assert_eq!(
+            validate(&p, None).unwrap_err().error,
+            Some(ErrorCode::BadRequest)
+        );
     }
 
     #[test]
@@ -167,7 +187,11 @@ mod tests {
         crate::diag::payload::forge::path_len(&mut p, 1 << 40);
         let err = validate(&p, None).unwrap_err();
         assert_eq!(err.error, Some(ErrorCode::PathTooLong));
-        assert!(err.message.contains(&(1u64 << 40).to_string()), "{}", err.message);
+        assert!(
+            err.message.contains(&(1u64 << 40).to_string()),
+            "{}",
+            err.message
+        );
         // The vector's own Drop would trust the forged length; shared memory is never
         // dropped, but this heap copy is.
         crate::diag::payload::forge::path_len(&mut p, 0);

@@ -38,7 +38,11 @@ struct Paint {
 
 impl Paint {
     fn wrap(&self, code: &str, text: &str) -> String {
-        if self.color { format!("\x1b[{code}m{text}\x1b[0m") } else { text.to_owned() }
+        if self.color {
+            format!("\x1b[{code}m{text}\x1b[0m")
+        } else {
+            text.to_owned()
+        }
     }
     fn bold(&self, t: &str) -> String {
         self.wrap("1", t)
@@ -73,12 +77,24 @@ fn percentiles(p: Percentiles) -> String {
 
 fn sides(p: &Paint, name: &str, s: Sides) -> String {
     let mark = |on: bool, c: &'static str| if on { c } else { "-" };
-    let text = format!("{}{}{}", mark(s.left, "L"), mark(s.centre, "C"), mark(s.right, "R"));
-    format!("{name} {}", if s.any() { p.red(&text) } else { p.dim(&text) })
+    let text = format!(
+        "{}{}{}",
+        mark(s.left, "L"),
+        mark(s.centre, "C"),
+        mark(s.right, "R")
+    );
+    format!(
+        "{name} {}",
+        if s.any() { p.red(&text) } else { p.dim(&text) }
+    )
 }
 
 fn serial(p: &Paint, name: &str, c: &SerialCounters) -> String {
-    let state = if c.connected { p.green("connected") } else { p.red("disconnected") };
+    let state = if c.connected {
+        p.green("connected")
+    } else {
+        p.red("disconnected")
+    };
     let bad = |n: u64, label: &str| {
         let t = format!("{label} {n}");
         if n > 0 { p.yellow(&t) } else { t }
@@ -100,7 +116,9 @@ pub fn render(v: &ViewState, color: bool) -> Vec<String> {
     let mut out = Vec::new();
     let Some(s) = &v.status else {
         out.push(format!("{} — {}", p.bold("apprentice diag"), v.domain));
-        out.push(p.yellow("waiting for the daemon's status… (is it running, as this user, with this prefix?)"));
+        out.push(p.yellow(
+            "waiting for the daemon's status… (is it running, as this user, with this prefix?)",
+        ));
         return out;
     };
     let mut head = format!(
@@ -111,7 +129,10 @@ pub fn render(v: &ViewState, color: bool) -> Vec<String> {
         s.seq
     );
     if v.stale {
-        head.push_str(&format!("  {}", p.red("STALE: no status for over a second")));
+        head.push_str(&format!(
+            "  {}",
+            p.red("STALE: no status for over a second")
+        ));
     }
     out.push(head);
 
@@ -142,7 +163,9 @@ pub fn render(v: &ViewState, color: bool) -> Vec<String> {
     } else {
         format!("fix {} ms ago", s.pose.fix_age_ms)
     };
-    let cell = s.cell.map_or_else(|| p.dim("off grid"), |c| format!("cell {c}"));
+    let cell = s
+        .cell
+        .map_or_else(|| p.dim("off grid"), |c| format!("cell {c}"));
     out.push(format!(
         "{:<10}x {:>7.3} m  y {:>7.3} m  θ {:>6.1}°  {quality} ({fix})  {cell}",
         "pose",
@@ -151,32 +174,42 @@ pub fn render(v: &ViewState, color: bool) -> Vec<String> {
         s.pose.theta.to_degrees()
     ));
 
+    let drop_text = format!(
+        "{}{}",
+        if s.wheel_drop.left { "L" } else { "-" },
+        if s.wheel_drop.right { "R" } else { "-" }
+    );
+    let wheel_drop = if s.wheel_drop.any() {
+        p.red(&drop_text)
+    } else {
+        p.dim(&drop_text)
+    };
+    let buttons = format!(
+        "{}{}{}",
+        if s.buttons.b0 { "0" } else { "-" },
+        if s.buttons.b1 { "1" } else { "-" },
+        if s.buttons.b2 { "2" } else { "-" }
+    );
     out.push(format!(
-        "{:<10}{:.1} V{}   {}  {}  wheel drop {}  buttons {}",
+        "{:<10}{:.1} V{}   {}  {}  wheel drop {wheel_drop}  buttons {buttons}",
         "base",
         s.battery_v,
         if s.charging { " charging" } else { "" },
         sides(&p, "bumper", s.bumper),
         sides(&p, "cliff", s.cliff),
-        {
-            let t = format!(
-                "{}{}",
-                if s.wheel_drop.left { "L" } else { "-" },
-                if s.wheel_drop.right { "R" } else { "-" }
-            );
-            if s.wheel_drop.any() { p.red(&t) } else { p.dim(&t) }
-        },
-        format!(
-            "{}{}{}",
-            if s.buttons.b0 { "0" } else { "-" },
-            if s.buttons.b1 { "1" } else { "-" },
-            if s.buttons.b2 { "2" } else { "-" }
-        ),
     ));
     out.push(serial(&p, "kobuki", &s.serial.kobuki));
     out.push(serial(&p, "stargazer", &s.serial.stargazer));
-    out.push(format!("{:<10}period {}", "loop", percentiles(s.timing.period_us)));
-    out.push(format!("{:<10}work   {}", "", percentiles(s.timing.loop_us)));
+    out.push(format!(
+        "{:<10}period {}",
+        "loop",
+        percentiles(s.timing.period_us)
+    ));
+    out.push(format!(
+        "{:<10}work   {}",
+        "",
+        percentiles(s.timing.loop_us)
+    ));
 
     let learning = match s.learning {
         LearnState::Running => p.yellow("running"),
@@ -189,7 +222,11 @@ pub fn render(v: &ViewState, color: bool) -> Vec<String> {
             "{} order {}, {}, {} demo cells",
             s.model.basis,
             s.model.order,
-            if s.model.reproduced { p.green("reproduces the demo") } else { p.yellow("does not reproduce the demo") },
+            if s.model.reproduced {
+                p.green("reproduces the demo")
+            } else {
+                p.yellow("does not reproduce the demo")
+            },
             s.model.demo_cells
         )
     } else {
@@ -213,7 +250,9 @@ pub fn render(v: &ViewState, color: bool) -> Vec<String> {
 
     match &v.plan {
         Some(plan) => {
-            let dest = plan.destination.map_or_else(|| "no destination".to_owned(), |d| format!("to {d}"));
+            let dest = plan
+                .destination
+                .map_or_else(|| "no destination".to_owned(), |d| format!("to {d}"));
             out.push(format!(
                 "{:<10}rev {}: {} cells {dest}, {} blocked{}, taught {} cells, {} replans",
                 "plan",
@@ -240,7 +279,12 @@ pub fn render(v: &ViewState, color: bool) -> Vec<String> {
         out.push(format!("  {}", p.dim("none yet")));
     }
     for e in &v.events {
-        out.push(format!("  {} {:<8} {}", clock(e.uptime_ms), e.kind.as_str(), e.text));
+        out.push(format!(
+            "  {} {:<8} {}",
+            clock(e.uptime_ms),
+            e.kind.as_str(),
+            e.text
+        ));
     }
     out
 }
@@ -252,7 +296,10 @@ mod tests {
 
     #[test]
     fn waiting_view_says_what_to_check() {
-        let v = ViewState { domain: "domain prefix x_".into(), ..Default::default() };
+        let v = ViewState {
+            domain: "domain prefix x_".into(),
+            ..Default::default()
+        };
         let text = render(&v, false).join("\n");
         assert!(text.contains("waiting for the daemon"), "{text}");
         assert!(text.contains("prefix x_"));
@@ -264,7 +311,11 @@ mod tests {
             mode: Mode::Halted,
             halt_reason: Some(HaltReason::Cliff),
             cell: Some(Cell::new(3, 4)),
-            cliff: Sides { left: true, centre: false, right: false },
+            cliff: Sides {
+                left: true,
+                centre: false,
+                right: false,
+            },
             battery_v: 15.25,
             uptime_ms: 3_723_000,
             ..Status::default()
@@ -272,7 +323,11 @@ mod tests {
         s.serial.kobuki.frames = 4242;
         s.serial.kobuki.bad_checksum = 3;
         s.timing.period_us.p99 = 20_400;
-        let mut v = ViewState { domain: "d".into(), status: Some(s), ..Default::default() };
+        let mut v = ViewState {
+            domain: "d".into(),
+            status: Some(s),
+            ..Default::default()
+        };
         v.plan = Some(Plan {
             revision: 2,
             path: vec![Cell::new(3, 4), Cell::new(4, 4)],
@@ -281,13 +336,25 @@ mod tests {
             ..Plan::default()
         });
         for i in 0..(EVENT_LINES + 2) {
-            v.push_event(Event { uptime_ms: i as u64, kind: EventKind::Info, text: format!("e{i}") });
+            v.push_event(Event {
+                uptime_ms: i as u64,
+                kind: EventKind::Info,
+                text: format!("e{i}"),
+            });
         }
         let text = render(&v, false).join("\n");
         for needle in [
-            "HALTED", "reason cliff", "cell (3,4)", "15.2 V", "cliff L--", "frames 4242",
-            "bad checksum 3", "p99 20.40 ms", "rev 2: 2 cells to (4,4), 1 blocked (5,5)",
-            "01:02:03", "e9",
+            "HALTED",
+            "reason cliff",
+            "cell (3,4)",
+            "15.2 V",
+            "cliff L--",
+            "frames 4242",
+            "bad checksum 3",
+            "p99 20.40 ms",
+            "rev 2: 2 cells to (4,4), 1 blocked (5,5)",
+            "01:02:03",
+            "e9",
         ] {
             assert!(text.contains(needle), "missing {needle:?} in\n{text}");
         }

@@ -86,7 +86,12 @@ impl FakeDaemon {
             Ok(Err(e)) => panic!("fake daemon did not start: {e}"),
             Err(e) => panic!("fake daemon did not start: {e}"),
         }
-        Self { settings, stop, log, handle: Some(handle) }
+        Self {
+            settings,
+            stop,
+            log,
+            handle: Some(handle),
+        }
     }
 
     pub fn log(&self) -> MutexGuard<'_, Log> {
@@ -124,7 +129,10 @@ struct World {
 fn run(mut ep: DaemonEndpoint, options: FakeOptions, stop: &AtomicBool, log: &Mutex<Log>) {
     let start = Instant::now();
     let mut w = World {
-        status: Status { seq: options.seq_base, ..Status::default() },
+        status: Status {
+            seq: options.seq_base,
+            ..Status::default()
+        },
         plan: Plan {
             grid: Some(options.grid),
             revision: 1,
@@ -145,8 +153,12 @@ fn run(mut ep: DaemonEndpoint, options: FakeOptions, stop: &AtomicBool, log: &Mu
         message: "learned".into(),
     })
     .unwrap();
-    ep.publish_event(&Event { uptime_ms: 0, kind: EventKind::Info, text: "fake daemon up".into() })
-        .unwrap();
+    ep.publish_event(&Event {
+        uptime_ms: 0,
+        kind: EventKind::Info,
+        text: "fake daemon up".into(),
+    })
+    .unwrap();
     log.lock().unwrap().last_status = Some(w.status);
     let mut held = Vec::new();
     let mut last_status = Instant::now();
