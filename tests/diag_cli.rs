@@ -132,6 +132,7 @@ fn ctl_bad_arguments_exit_2_without_contacting_anyone() {
     let (out, _) = run(&settings, &["ctl", "load-model", &long]);
     assert_eq!(code(&out), 2);
     assert!(String::from_utf8_lossy(&out.stderr).contains("1101 bytes"));
+    diag_common::remove_domain_leftovers(&settings);
 }
 
 #[test]
@@ -144,6 +145,7 @@ fn ctl_without_a_daemon_exits_69_after_its_timeout() {
     assert!(err.contains("no apprentice daemon is reachable"), "{err}");
     assert!(out.stdout.is_empty());
     assert!(start.elapsed() < Duration::from_secs(10));
+    diag_common::remove_domain_leftovers(&settings);
 }
 
 #[test]
@@ -201,6 +203,7 @@ fn diag_once_without_a_daemon_exits_69() {
         .unwrap();
     assert_eq!(code(&out), 69);
     assert!(String::from_utf8_lossy(&out.stderr).contains("no apprentice daemon"));
+    diag_common::remove_domain_leftovers(&settings);
 }
 
 #[test]

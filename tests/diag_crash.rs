@@ -99,4 +99,16 @@ fn kill_9_of_the_daemon_leaves_the_domain_usable() {
     }
     let r = client_thread.join().unwrap().unwrap();
     assert_eq!(r.message, "from the new daemon");
+    drop((ep, node));
+    // As tests/diag_common does: the domain's global segment would stay in /dev/shm.
+    if let Ok(dir) = std::fs::read_dir("/dev/shm") {
+        for e in dir.flatten() {
+            if e.file_name()
+                .to_string_lossy()
+                .starts_with(settings.prefix.as_deref().unwrap())
+            {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
 }

@@ -312,6 +312,8 @@ fn without_a_daemon_clients_fail_cleanly_after_their_wait() {
         node.teleop(wait),
         Err(DiagError::NotRunning { .. })
     ));
+    drop(node);
+    diag_common::remove_domain_leftovers(&settings);
 }
 
 #[test]

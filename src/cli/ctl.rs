@@ -116,6 +116,7 @@ fn response_json(request: &Request, response: &Response) -> serde_json::Value {
 }
 
 pub fn run(args: Args) -> ExitCode {
+    apprentice::diag::cli_args::init_logging_from_env();
     let request = match request_of(&args.action) {
         Ok(r) => r,
         Err(e) => return bad_input(&e),

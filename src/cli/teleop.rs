@@ -60,6 +60,7 @@ fn parse_rate(s: &str) -> Result<f64, String> {
 }
 
 pub fn run(args: Args) -> ExitCode {
+    apprentice::diag::cli_args::init_logging_from_env();
     let settings = match args.ipc.settings() {
         Ok(s) => s,
         Err(e) => {

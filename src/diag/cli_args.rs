@@ -70,6 +70,23 @@ fn ipc_table_of(file: &std::path::Path) -> Result<IpcSettings, String> {
     }
 }
 
+/// For the clients: when `RUST_LOG` is set, log (iceoryx2's messages included) to stderr.
+/// Silent otherwise, so a missing daemon reads as one clear line, not iceoryx2's debug trail.
+/// Does nothing if a subscriber is already installed.
+pub fn init_logging_from_env() {
+    if std::env::var_os("RUST_LOG").is_none() {
+        return;
+    }
+    let installed = tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
+        .try_init()
+        .is_ok();
+    if installed {
+        super::domain::route_iceoryx2_logs_into_tracing();
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -117,6 +117,23 @@ impl Drop for FakeDaemon {
         if let Some(h) = self.handle.take() {
             let _ = h.join();
         }
+        // The test's clients were declared after the daemon, so they are gone already.
+        remove_domain_leftovers(&self.settings);
+    }
+}
+
+/// iceoryx2 keeps one small global management segment per domain in /dev/shm for good; with
+/// a fresh domain per test they would pile up. Call once nothing uses the domain any more.
+pub fn remove_domain_leftovers(settings: &IpcSettings) {
+    let Some(prefix) = settings.prefix.as_deref() else {
+        return;
+    };
+    if let Ok(dir) = std::fs::read_dir("/dev/shm") {
+        for entry in dir.flatten() {
+            if entry.file_name().to_string_lossy().starts_with(prefix) {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
     }
 }
 
