@@ -40,7 +40,7 @@ fn publish(c: &mut Criterion) {
     });
 
     let stop = Arc::new(AtomicBool::new(false));
-    let drain = drainer(settings, stop.clone());
+    let drain = drainer(settings.clone(), stop.clone());
     // Let the subscriber connect.
     for _ in 0..50 {
         ep.wait(Duration::from_millis(2)).unwrap();
@@ -69,6 +69,8 @@ fn publish(c: &mut Criterion) {
     );
     stop.store(true, Ordering::Relaxed);
     drain.join().unwrap();
+    drop(ep);
+    remove_domain_leftovers(&settings);
 }
 
 fn round_trip(c: &mut Criterion) {
@@ -105,6 +107,24 @@ fn round_trip(c: &mut Criterion) {
     });
     stop.store(true, Ordering::Relaxed);
     daemon.join().unwrap();
+    drop((ctl, node));
+    remove_domain_leftovers(&settings);
+}
+
+/// iceoryx2 keeps a small global segment per domain in /dev/shm; these domains are one-off.
+fn remove_domain_leftovers(settings: &IpcSettings) {
+    let Some(prefix) = settings.prefix.as_deref() else {
+        return;
+    };
+    for e in std::fs::read_dir("/dev/shm")
+        .into_iter()
+        .flatten()
+        .flatten()
+    {
+        if e.file_name().to_string_lossy().starts_with(prefix) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 criterion_group!(benches, publish, round_trip);
