@@ -20,7 +20,10 @@ impl fmt::Display for EncodeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             EncodeError::BufferTooSmall { needed, available } => {
-                write!(f, "buffer too small: {needed} bytes needed, {available} available")
+                write!(
+                    f,
+                    "buffer too small: {needed} bytes needed, {available} available"
+                )
             }
             EncodeError::Unrepresentable(what) => write!(f, "cannot encode: {what}"),
         }
@@ -76,7 +79,10 @@ impl<'b> Out<'b> {
         if self.len <= self.buf.len() {
             Ok(self.len)
         } else {
-            Err(EncodeError::BufferTooSmall { needed: self.len, available: self.buf.len() })
+            Err(EncodeError::BufferTooSmall {
+                needed: self.len,
+                available: self.buf.len(),
+            })
         }
     }
 }
@@ -92,7 +98,13 @@ mod tests {
         out.extend(b"ab");
         out.extend(b"cde");
         out.push(b'f');
-        assert_eq!(out.finish(), Err(EncodeError::BufferTooSmall { needed: 6, available: 3 }));
+        assert_eq!(
+            out.finish(),
+            Err(EncodeError::BufferTooSmall {
+                needed: 6,
+                available: 3
+            })
+        );
         assert_eq!(&buf, b"abc");
     }
 

@@ -36,7 +36,10 @@ pub struct BaseControl {
 
 impl BaseControl {
     /// Stop: speed 0, radius 0.
-    pub const STOP: BaseControl = BaseControl { speed: 0, radius: 0 };
+    pub const STOP: BaseControl = BaseControl {
+        speed: 0,
+        radius: 0,
+    };
 }
 
 /// The built-in sound sequences (ID 4).
@@ -105,13 +108,24 @@ impl Sound {
 
     /// A tone of `hz` (clamped to what the 16-bit period can express, ≈ 5.6 Hz–364 kHz).
     pub fn from_hz(hz: f64, duration_ms: u8) -> Self {
-        let period = if hz.is_finite() && hz > 0.0 { 1.0 / (hz * Self::TICK_S) } else { 0.0 };
-        Sound { note: period.round().clamp(1.0, f64::from(u16::MAX)) as u16, duration_ms }
+        let period = if hz.is_finite() && hz > 0.0 {
+            1.0 / (hz * Self::TICK_S)
+        } else {
+            0.0
+        };
+        Sound {
+            note: period.round().clamp(1.0, f64::from(u16::MAX)) as u16,
+            duration_ms,
+        }
     }
 
     /// The frequency in Hz (0 for a zero period).
     pub fn hz(&self) -> f64 {
-        if self.note == 0 { 0.0 } else { 1.0 / (f64::from(self.note) * Self::TICK_S) }
+        if self.note == 0 {
+            0.0
+        } else {
+            1.0 / (f64::from(self.note) * Self::TICK_S)
+        }
     }
 }
 
@@ -277,7 +291,10 @@ impl Command {
                 speed: u16_at(0) as i16,
                 radius: u16_at(2) as i16,
             }),
-            (id::SOUND, 3) => Command::Sound(Sound { note: u16_at(0), duration_ms: d[2] }),
+            (id::SOUND, 3) => Command::Sound(Sound {
+                note: u16_at(0),
+                duration_ms: d[2],
+            }),
             (id::SOUND_SEQUENCE, 1) => Command::SoundSequence(SoundSequence::from_code(d[0])),
             (id::REQUEST_EXTRA, 2) => Command::RequestExtra(RequestExtra(u16_at(0))),
             (id::GP_OUTPUT, 2) => Command::GpOutput(GpOutput(u16_at(0))),
@@ -365,32 +382,48 @@ mod tests {
     #[test]
     fn reference_example_frames() {
         assert_eq!(
-            Command::BaseControl(BaseControl::STOP).to_frame().as_bytes(),
+            Command::BaseControl(BaseControl::STOP)
+                .to_frame()
+                .as_bytes(),
             &[0xAA, 0x55, 0x06, 0x01, 0x04, 0x00, 0x00, 0x00, 0x00, 0x03]
         );
         assert_eq!(
-            Command::BaseControl(BaseControl { speed: 100, radius: -100 }).to_frame().as_bytes(),
+            Command::BaseControl(BaseControl {
+                speed: 100,
+                radius: -100
+            })
+            .to_frame()
+            .as_bytes(),
             &[0xAA, 0x55, 0x06, 0x01, 0x04, 0x64, 0x00, 0x9C, 0xFF, 0x04]
         );
         assert_eq!(
-            Command::SoundSequence(SoundSequence::On).to_frame().as_bytes(),
+            Command::SoundSequence(SoundSequence::On)
+                .to_frame()
+                .as_bytes(),
             &[0xAA, 0x55, 0x03, 0x04, 0x01, 0x00, 0x06]
         );
         assert_eq!(
-            Command::RequestExtra(RequestExtra::ALL).to_frame().as_bytes(),
+            Command::RequestExtra(RequestExtra::ALL)
+                .to_frame()
+                .as_bytes(),
             &[0xAA, 0x55, 0x04, 0x09, 0x02, 0x0B, 0x00, 0x04]
         );
     }
 
     #[test]
     fn gp_output_keeps_rails() {
-        let g = GpOutput::default().with_led1(Led::Green).with_led2(Led::Red);
+        let g = GpOutput::default()
+            .with_led1(Led::Green)
+            .with_led2(Led::Red);
         assert_eq!(g.0, 0x00F0 | 0x0200 | 0x0400);
         assert!(g.rail(Rail::V5) && g.rail(Rail::V12_1_5A));
         let g = g.with_led1(Led::Off);
         assert_eq!(g.0, 0x00F0 | 0x0400);
         assert_eq!(g.led2(), Led::Red);
-        let g = g.with_rail(Rail::V12_5A, false).with_digital(2, true).with_digital(9, true);
+        let g = g
+            .with_rail(Rail::V12_5A, false)
+            .with_digital(2, true)
+            .with_digital(9, true);
         assert_eq!(g.0, 0x00B0 | 0x0400 | 0x0004);
         assert!(g.digital(2) && !g.digital(1) && !g.digital(9));
         assert_eq!(GpOutput(0x0300).led1(), Led::Orange);
@@ -406,8 +439,17 @@ mod tests {
 
     #[test]
     fn parse_checks_lengths() {
-        assert_eq!(Command::parse(SubPayload { id: 1, data: &[0; 3] }), None);
-        assert_eq!(Command::parse(SubPayload { id: 14, data: &[0] }), Some(Command::GetControllerGain));
+        assert_eq!(
+            Command::parse(SubPayload {
+                id: 1,
+                data: &[0; 3]
+            }),
+            None
+        );
+        assert_eq!(
+            Command::parse(SubPayload { id: 14, data: &[0] }),
+            Some(Command::GetControllerGain)
+        );
         assert_eq!(Command::parse(SubPayload { id: 99, data: &[0] }), None);
         assert!(Command::is_known_id(12) && !Command::is_known_id(2));
     }

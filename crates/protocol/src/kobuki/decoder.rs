@@ -14,8 +14,10 @@ pub struct Stats {
     pub frames: u64,
     /// Candidate frames with a bad checksum.
     pub bad_checksum: u64,
-    /// Checksum-valid frames whose sub-payload walk did not end at the checksum.
+    /// Candidates whose sub-payload walk did not end exactly at the checksum.
     pub malformed: u64,
+    /// Incomplete candidates given up at the end of a finite input (`finish`).
+    pub truncated: u64,
     /// Bytes not part of any valid frame.
     pub skipped_bytes: u64,
     /// Bytes inside valid frames.
@@ -32,6 +34,7 @@ impl Stats {
             frames: f.frames,
             bad_checksum: f.bad_checksum,
             malformed: f.malformed,
+            truncated: f.truncated,
             skipped_bytes: f.skipped_bytes,
             frame_bytes: f.frame_bytes,
             unknown_subpayloads: unknown,
@@ -52,7 +55,11 @@ pub struct FeedbackDecoder {
 impl FeedbackDecoder {
     /// A decoder with no pending bytes.
     pub const fn new() -> Self {
-        FeedbackDecoder { framer: Framer::new(), unknown: 0, bad: 0 }
+        FeedbackDecoder {
+            framer: Framer::new(),
+            unknown: 0,
+            bad: 0,
+        }
     }
 
     /// Consumes bytes from the front of `input` up to and including the next valid frame and
@@ -60,16 +67,30 @@ impl FeedbackDecoder {
     /// call). Loop: `while let Some(fb) = dec.poll(&mut rest) { … }`.
     pub fn poll(&mut self, input: &mut &[u8]) -> Option<Feedback> {
         let payload = self.framer.poll(input)?;
+        Some(Self::typed(payload, &mut self.unknown, &mut self.bad))
+    }
+
+    /// At the end of a finite input (a file): gives up an incomplete frame and returns the
+    /// complete frames found inside its bytes, one per call, until `None`.
+    pub fn finish(&mut self) -> Option<Feedback> {
+        let payload = self.framer.finish()?;
+        Some(Self::typed(payload, &mut self.unknown, &mut self.bad))
+    }
+
+    fn typed(payload: &[u8], unknown: &mut u64, bad: &mut u64) -> Feedback {
         let (fb, report) = Feedback::parse_well_formed(payload);
-        self.unknown += u64::from(report.unknown);
-        self.bad += u64::from(report.bad_length);
-        Some(fb)
+        *unknown += u64::from(report.unknown);
+        *bad += u64::from(report.bad_length);
+        fb
     }
 
     /// All frames completed by `input`, as an iterator. Drain it: bytes it has not reached when
     /// dropped are not decoded (use [`FeedbackDecoder::poll`] to keep the rest yourself).
     pub fn feed<'a>(&'a mut self, input: &'a [u8]) -> Feedbacks<'a> {
-        Feedbacks { decoder: self, input }
+        Feedbacks {
+            decoder: self,
+            input,
+        }
     }
 
     /// Drops a partial frame (counted as skipped); call after the port was reopened.
@@ -137,6 +158,16 @@ impl CommandDecoder {
     /// The next command, consuming bytes from the front of `input` as needed; `None` once
     /// `input` is used up and no decoded command is left.
     pub fn poll(&mut self, input: &mut &[u8]) -> Option<Command> {
+        self.run(input, false)
+    }
+
+    /// At the end of a finite input: gives up an incomplete frame and returns the commands of the
+    /// complete frames found inside its bytes, one per call, until `None`.
+    pub fn finish(&mut self) -> Option<Command> {
+        self.run(&mut &[][..], true)
+    }
+
+    fn run(&mut self, input: &mut &[u8], at_end: bool) -> Option<Command> {
         loop {
             while self.cursor < self.frame_len {
                 // The framer only delivers well-formed payloads, so the walk cannot fail here.
@@ -148,7 +179,11 @@ impl CommandDecoder {
                     None => self.unknown += 1,
                 }
             }
-            let payload = self.framer.poll(input)?;
+            let payload = if at_end {
+                self.framer.finish()?
+            } else {
+                self.framer.poll(input)?
+            };
             self.frame[..payload.len()].copy_from_slice(payload);
             self.frame_len = payload.len();
             self.cursor = 0;
@@ -157,7 +192,10 @@ impl CommandDecoder {
 
     /// All commands completed by `input`, as an iterator (drain it).
     pub fn feed<'a>(&'a mut self, input: &'a [u8]) -> Commands<'a> {
-        Commands { decoder: self, input }
+        Commands {
+            decoder: self,
+            input,
+        }
     }
 
     /// Drops a partial frame and undelivered commands; call after the port was reopened.

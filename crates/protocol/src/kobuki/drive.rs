@@ -36,14 +36,27 @@ impl BaseControl {
             return BaseControl::STOP;
         }
         if omega.abs() < EPSILON {
-            return BaseControl { speed: saturate(1000.0 * v), radius: 0 };
+            return BaseControl {
+                speed: saturate(1000.0 * v),
+                radius: 0,
+            };
         }
         let radius = 1000.0 * v / omega;
         if v.abs() < EPSILON || radius.abs() <= 1.0 {
-            return BaseControl { speed: saturate(HALF_BASE_MM * omega), radius: 1 };
+            return BaseControl {
+                speed: saturate(HALF_BASE_MM * omega),
+                radius: 1,
+            };
         }
-        let outer = if radius > 0.0 { radius + HALF_BASE_MM } else { radius - HALF_BASE_MM };
-        BaseControl { speed: saturate(outer * omega), radius: saturate(radius) }
+        let outer = if radius > 0.0 {
+            radius + HALF_BASE_MM
+        } else {
+            radius - HALF_BASE_MM
+        };
+        BaseControl {
+            speed: saturate(outer * omega),
+            radius: saturate(radius),
+        }
     }
 
     /// The body velocity `(v m/s, ω rad/s)` this command asks for, as the firmware interprets it
@@ -55,7 +68,11 @@ impl BaseControl {
             1 => (0.0, speed / HALF_BASE_MM),
             r => {
                 let r = f64::from(r);
-                let outer = if r > 0.0 { r + HALF_BASE_MM } else { r - HALF_BASE_MM };
+                let outer = if r > 0.0 {
+                    r + HALF_BASE_MM
+                } else {
+                    r - HALF_BASE_MM
+                };
                 let omega = speed / outer;
                 (omega * r / 1000.0, omega)
             }
@@ -76,29 +93,103 @@ mod tests {
 
     #[test]
     fn driver_cases() {
-        assert_eq!(BaseControl::from_twist(0.2, 0.0), BaseControl { speed: 200, radius: 0 });
-        assert_eq!(BaseControl::from_twist(0.0, 1.0), BaseControl { speed: 115, radius: 1 });
-        assert_eq!(BaseControl::from_twist(0.0, -1.0), BaseControl { speed: -115, radius: 1 });
+        assert_eq!(
+            BaseControl::from_twist(0.2, 0.0),
+            BaseControl {
+                speed: 200,
+                radius: 0
+            }
+        );
+        assert_eq!(
+            BaseControl::from_twist(0.0, 1.0),
+            BaseControl {
+                speed: 115,
+                radius: 1
+            }
+        );
+        assert_eq!(
+            BaseControl::from_twist(0.0, -1.0),
+            BaseControl {
+                speed: -115,
+                radius: 1
+            }
+        );
         // R = 1000·0.1/0.5 = 200 mm; outer = 315 mm; speed = 157.5 → 158
-        assert_eq!(BaseControl::from_twist(0.1, 0.5), BaseControl { speed: 158, radius: 200 });
+        assert_eq!(
+            BaseControl::from_twist(0.1, 0.5),
+            BaseControl {
+                speed: 158,
+                radius: 200
+            }
+        );
         // R = -200 mm; outer = -315 mm; speed = -315·-0.5 = 157.5
-        assert_eq!(BaseControl::from_twist(0.1, -0.5), BaseControl { speed: 158, radius: -200 });
+        assert_eq!(
+            BaseControl::from_twist(0.1, -0.5),
+            BaseControl {
+                speed: 158,
+                radius: -200
+            }
+        );
         // |R| <= 1 mm: rotation
-        assert_eq!(BaseControl::from_twist(0.0005, 1.0), BaseControl { speed: 115, radius: 1 });
+        assert_eq!(
+            BaseControl::from_twist(0.0005, 1.0),
+            BaseControl {
+                speed: 115,
+                radius: 1
+            }
+        );
         assert_eq!(BaseControl::from_twist(f64::NAN, 1.0), BaseControl::STOP);
-        assert_eq!(BaseControl::from_twist(100.0, 0.0), BaseControl { speed: i16::MAX, radius: 0 });
+        assert_eq!(
+            BaseControl::from_twist(100.0, 0.0),
+            BaseControl {
+                speed: i16::MAX,
+                radius: 0
+            }
+        );
     }
 
     #[test]
     fn inverse() {
-        let (v, w) = BaseControl { speed: 158, radius: 200 }.to_twist();
-        assert!((v - 0.1003).abs() < 1e-3 && (w - 0.5016).abs() < 1e-3, "{v} {w}");
-        assert_eq!(BaseControl { speed: 115, radius: 1 }.to_twist(), (0.0, 1.0));
-        let (l, r) = BaseControl { speed: 115, radius: 1 }.wheel_speeds();
+        let (v, w) = BaseControl {
+            speed: 158,
+            radius: 200,
+        }
+        .to_twist();
+        assert!(
+            (v - 0.1003).abs() < 1e-3 && (w - 0.5016).abs() < 1e-3,
+            "{v} {w}"
+        );
+        assert_eq!(
+            BaseControl {
+                speed: 115,
+                radius: 1
+            }
+            .to_twist(),
+            (0.0, 1.0)
+        );
+        let (l, r) = BaseControl {
+            speed: 115,
+            radius: 1,
+        }
+        .wheel_speeds();
         assert!((l + 0.115).abs() < 1e-12 && (r - 0.115).abs() < 1e-12);
-        let (l, r) = BaseControl { speed: 158, radius: 200 }.wheel_speeds();
-        assert!((r - 0.158).abs() < 1e-9 && l < r, "outer wheel is the right one: {l} {r}");
-        let (l, r) = BaseControl { speed: 158, radius: -200 }.wheel_speeds();
-        assert!((l - 0.158).abs() < 1e-9 && r < l, "outer wheel is the left one: {l} {r}");
+        let (l, r) = BaseControl {
+            speed: 158,
+            radius: 200,
+        }
+        .wheel_speeds();
+        assert!(
+            (r - 0.158).abs() < 1e-9 && l < r,
+            "outer wheel is the right one: {l} {r}"
+        );
+        let (l, r) = BaseControl {
+            speed: 158,
+            radius: -200,
+        }
+        .wheel_speeds();
+        assert!(
+            (l - 0.158).abs() < 1e-9 && r < l,
+            "outer wheel is the left one: {l} {r}"
+        );
     }
 }

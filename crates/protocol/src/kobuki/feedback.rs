@@ -158,7 +158,11 @@ impl DockingIr {
 
     /// Decodes the sub-payload data.
     pub fn parse(d: &[u8]) -> Option<Self> {
-        (d.len() == Self::LEN).then(|| DockingIr { right: d[0], central: d[1], left: d[2] })
+        (d.len() == Self::LEN).then(|| DockingIr {
+            right: d[0],
+            central: d[1],
+            left: d[2],
+        })
     }
 
     /// Appends this as a sub-payload.
@@ -258,7 +262,10 @@ impl Current {
 
     /// Decodes the sub-payload data.
     pub fn parse(d: &[u8]) -> Option<Self> {
-        (d.len() == Self::LEN).then(|| Current { left: d[0], right: d[1] })
+        (d.len() == Self::LEN).then(|| Current {
+            left: d[0],
+            right: d[1],
+        })
     }
 
     /// Appends this as a sub-payload.
@@ -299,13 +306,25 @@ pub struct Version {
 impl Version {
     /// A version in the current 4-byte form.
     pub const fn new(major: u8, minor: u8, patch: u8) -> Self {
-        Version { major, minor, patch, reserved: 0, legacy: None }
+        Version {
+            major,
+            minor,
+            patch,
+            reserved: 0,
+            legacy: None,
+        }
     }
 
     /// Decodes the sub-payload data (SLEN 4, or 2 on old firmware).
     pub fn parse(d: &[u8]) -> Option<Self> {
         match d.len() {
-            4 => Some(Version { patch: d[0], minor: d[1], major: d[2], reserved: d[3], legacy: None }),
+            4 => Some(Version {
+                patch: d[0],
+                minor: d[1],
+                major: d[2],
+                reserved: d[3],
+                legacy: None,
+            }),
             2 => {
                 let raw = u16_at(d, 0);
                 // Decimal digits MNP; a major above 255 cannot be real and saturates.
@@ -359,7 +378,11 @@ impl RawGyro {
         if samples.len() > Self::MAX_SAMPLES {
             return None;
         }
-        let mut g = RawGyro { frame_id, samples: [[0; 3]; Self::MAX_SAMPLES], count: 0 };
+        let mut g = RawGyro {
+            frame_id,
+            samples: [[0; 3]; Self::MAX_SAMPLES],
+            count: 0,
+        };
         g.samples[..samples.len()].copy_from_slice(samples);
         g.count = samples.len() as u8;
         Some(g)
@@ -372,12 +395,18 @@ impl RawGyro {
 
     /// Decodes the sub-payload data; the word count must be a multiple of 3 and match SLEN.
     pub fn parse(d: &[u8]) -> Option<Self> {
-        let [frame_id, words, rest @ ..] = d else { return None };
+        let [frame_id, words, rest @ ..] = d else {
+            return None;
+        };
         let words = usize::from(*words);
         if words % 3 != 0 || words / 3 > Self::MAX_SAMPLES || rest.len() != 2 * words {
             return None;
         }
-        let mut g = RawGyro { frame_id: *frame_id, samples: [[0; 3]; Self::MAX_SAMPLES], count: 0 };
+        let mut g = RawGyro {
+            frame_id: *frame_id,
+            samples: [[0; 3]; Self::MAX_SAMPLES],
+            count: 0,
+        };
         for (k, s) in rest.chunks_exact(6).enumerate() {
             g.samples[k] = [i16_at(s, 0), i16_at(s, 2), i16_at(s, 4)];
         }
@@ -508,7 +537,11 @@ impl ControllerGain {
 
     /// The gains as real numbers `(P, I, D)`.
     pub fn gains(&self) -> (f64, f64, f64) {
-        (f64::from(self.p) / 1000.0, f64::from(self.i) / 1000.0, f64::from(self.d) / 1000.0)
+        (
+            f64::from(self.p) / 1000.0,
+            f64::from(self.i) / 1000.0,
+            f64::from(self.d) / 1000.0,
+        )
     }
 }
 
@@ -587,7 +620,9 @@ impl Feedback {
                 id::RAW_GYRO => RawGyro::parse(data).map(|v| fb.gyro = Some(v)),
                 id::GP_INPUT => GpInput::parse(data).map(|v| fb.gp_input = Some(v)),
                 id::UDID => Udid::parse(data).map(|v| fb.udid = Some(v)),
-                id::CONTROLLER_INFO => ControllerGain::parse(data).map(|v| fb.controller_info = Some(v)),
+                id::CONTROLLER_INFO => {
+                    ControllerGain::parse(data).map(|v| fb.controller_info = Some(v))
+                }
                 _ => {
                     report.unknown += 1;
                     continue;
@@ -679,10 +714,38 @@ mod tests {
     #[test]
     fn unknown_and_bad_length_are_reported() {
         // unknown ID 0x7F (2 bytes), current with SLEN 3 (bad), docking IR (good)
-        let payload = [0x7F, 2, 0, 0, id::CURRENT, 3, 1, 2, 3, id::DOCKING_IR, 3, 4, 5, 6];
+        let payload = [
+            0x7F,
+            2,
+            0,
+            0,
+            id::CURRENT,
+            3,
+            1,
+            2,
+            3,
+            id::DOCKING_IR,
+            3,
+            4,
+            5,
+            6,
+        ];
         let (fb, rep) = Feedback::parse(&payload).unwrap();
-        assert_eq!(rep, PayloadReport { unknown: 1, bad_length: 1 });
-        assert_eq!(fb.docking_ir, Some(DockingIr { right: 4, central: 5, left: 6 }));
+        assert_eq!(
+            rep,
+            PayloadReport {
+                unknown: 1,
+                bad_length: 1
+            }
+        );
+        assert_eq!(
+            fb.docking_ir,
+            Some(DockingIr {
+                right: 4,
+                central: 5,
+                left: 6
+            })
+        );
         assert_eq!(fb.current, None);
         assert_eq!(Feedback::parse(&[1, 9, 0]), Err(Malformed));
     }
@@ -700,7 +763,12 @@ mod tests {
             gyro: RawGyro::new(7, &[[1, 2, 3]; RawGyro::MAX_SAMPLES]),
             gp_input: Some(GpInput::default()),
             udid: Some(Udid([1, 2, 3])),
-            controller_info: Some(ControllerGain { kind: 1, p: 100_000, i: 100, d: 2000 }),
+            controller_info: Some(ControllerGain {
+                kind: 1,
+                p: 100_000,
+                i: 100,
+                d: 2000,
+            }),
         };
         let frame = fb.to_frame().unwrap();
         assert_eq!(frame.payload().len(), 154);

@@ -154,8 +154,14 @@ mod tests {
 
     #[test]
     fn button_edges() {
-        assert_eq!(Buttons(Buttons::B1).pressed_since(Buttons(0)), Buttons(Buttons::B1));
-        assert_eq!(Buttons(Buttons::B1).pressed_since(Buttons(Buttons::B1)), Buttons(0));
+        assert_eq!(
+            Buttons(Buttons::B1).pressed_since(Buttons(0)),
+            Buttons(Buttons::B1)
+        );
+        assert_eq!(
+            Buttons(Buttons::B1).pressed_since(Buttons(Buttons::B1)),
+            Buttons(0)
+        );
         assert!(Buttons(0x01).b0());
     }
 

@@ -106,7 +106,10 @@ impl FrameBuf {
         fill(&mut w);
         let len = w.finish()?;
         // Invariant: finish() succeeded, so len <= MAX_FRAME < u16::MAX.
-        Ok(FrameBuf { bytes, len: len as u16 })
+        Ok(FrameBuf {
+            bytes,
+            len: len as u16,
+        })
     }
 
     /// The frame's bytes, header to checksum.
@@ -174,8 +177,9 @@ impl<'b> FrameWriter<'b> {
     /// Appends one sub-payload; `data` must fit SLEN (≤ 255 bytes).
     pub fn sub_payload(&mut self, id: u8, data: &[u8]) -> &mut Self {
         let Ok(slen) = u8::try_from(data.len()) else {
-            self.error
-                .get_or_insert(EncodeError::Unrepresentable("sub-payload longer than 255 bytes"));
+            self.error.get_or_insert(EncodeError::Unrepresentable(
+                "sub-payload longer than 255 bytes",
+            ));
             return self;
         };
         self.out.push(id);
@@ -196,7 +200,9 @@ impl<'b> FrameWriter<'b> {
         }
         let payload_len = self.payload_len();
         if payload_len > MAX_PAYLOAD {
-            return Err(EncodeError::Unrepresentable("payload longer than 255 bytes"));
+            return Err(EncodeError::Unrepresentable(
+                "payload longer than 255 bytes",
+            ));
         }
         if payload_len < MIN_PAYLOAD {
             return Err(EncodeError::Unrepresentable("payload shorter than 3 bytes"));
@@ -241,7 +247,13 @@ mod tests {
         assert!(is_well_formed(&[]));
         let subs: Vec<_> = sub_payloads(&[1, 2, 0xA, 0xB, 3, 0]).collect();
         assert_eq!(subs.len(), 2);
-        assert_eq!(subs[0], SubPayload { id: 1, data: &[0xA, 0xB] });
+        assert_eq!(
+            subs[0],
+            SubPayload {
+                id: 1,
+                data: &[0xA, 0xB]
+            }
+        );
         assert_eq!(subs[1], SubPayload { id: 3, data: &[] });
     }
 
@@ -251,7 +263,10 @@ mod tests {
         let mut w = FrameWriter::new(&mut buf);
         w.sub_payload(1, &[0x64, 0x00, 0x9C, 0xFF]);
         let n = w.finish().unwrap();
-        assert_eq!(&buf[..n], &[0xAA, 0x55, 0x06, 0x01, 0x04, 0x64, 0x00, 0x9C, 0xFF, 0x04]);
+        assert_eq!(
+            &buf[..n],
+            &[0xAA, 0x55, 0x06, 0x01, 0x04, 0x64, 0x00, 0x9C, 0xFF, 0x04]
+        );
     }
 
     #[test]
@@ -259,7 +274,13 @@ mod tests {
         let mut buf = [0u8; 6];
         let mut w = FrameWriter::new(&mut buf);
         w.sub_payload(1, &[0; 4]);
-        assert_eq!(w.finish(), Err(EncodeError::BufferTooSmall { needed: 10, available: 6 }));
+        assert_eq!(
+            w.finish(),
+            Err(EncodeError::BufferTooSmall {
+                needed: 10,
+                available: 6
+            })
+        );
         let mut buf = [0u8; 16];
         let mut w = FrameWriter::new(&mut buf);
         w.sub_payload(1, &[]);

@@ -3,28 +3,35 @@
 //! Resynchronisation rules (each one fixes a fault of the official driver, see the protocol
 //! reference):
 //! - the frame length is exact (`LEN + 4`); bytes after a frame stay in the stream;
-//! - an `AA` not followed by `55` is skipped alone, so `AA AA 55 …` still finds the frame;
-//! - on a bad checksum, or a checksum-valid frame whose sub-payload walk does not end exactly at
-//!   the checksum, the search resumes at the byte after the failed `AA`: a real `AA 55` inside the
-//!   rejected bytes is found;
-//! - bytes are only ever consumed as part of a valid frame or counted in `skipped_bytes`.
+//! - an `AA` not followed by `55`, or followed by a LEN below 3, is skipped alone, so
+//!   `AA AA 55 …` still finds the frame;
+//! - the sub-payload walk (`ID SLEN data…`) is followed as bytes arrive and must end exactly at
+//!   the checksum; a candidate whose walk overruns is rejected at once, so a false `AA 55` in
+//!   garbage rarely holds up the real frames behind it for its whole claimed length;
+//! - on a broken walk or a bad checksum the search resumes at the byte after the failed `AA`: a
+//!   real `AA 55` inside the rejected bytes is found;
+//! - bytes are only ever consumed as part of a valid frame or counted in `skipped_bytes`;
+//! - at the end of a finite input (a file), [`Framer::finish`] gives up an incomplete candidate and
+//!   still finds the complete frames inside it.
 //!
 //! The framer copies each frame into its own fixed buffer (at most [`MAX_FRAME`] bytes), so a
 //! frame split across reads costs nothing extra and nothing is allocated.
 
-use super::frame::{HEADER_0, HEADER_1, MAX_FRAME, MIN_PAYLOAD, OVERHEAD, checksum, is_well_formed};
+use super::frame::{HEADER_0, HEADER_1, MAX_FRAME, MIN_PAYLOAD, OVERHEAD, checksum};
 
 /// Counters of a framer's work since it was created.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct FramerStats {
     /// Valid frames delivered.
     pub frames: u64,
-    /// Candidate frames rejected for a bad checksum.
+    /// Candidates with a well-formed sub-payload walk but a bad checksum.
     pub bad_checksum: u64,
-    /// Checksum-valid frames rejected because the sub-payload walk did not end at the checksum.
+    /// Candidates whose sub-payload walk does not end exactly at the checksum.
     pub malformed: u64,
-    /// Bytes discarded: garbage, false headers, rejected frames (after their rescan), and bytes
-    /// dropped by [`Framer::reset`].
+    /// Incomplete candidates given up by [`Framer::finish`] at the end of the input.
+    pub truncated: u64,
+    /// Bytes discarded: garbage, false headers, rejected candidates (after their rescan), and
+    /// bytes dropped by [`Framer::reset`] or [`Framer::finish`].
     pub skipped_bytes: u64,
     /// Bytes delivered inside valid frames (header to checksum).
     pub frame_bytes: u64,
@@ -35,8 +42,11 @@ pub struct FramerStats {
 pub struct Framer {
     buf: [u8; MAX_FRAME],
     len: usize,
-    /// The buffer holds the frame returned by the last `poll`; it is released on the next call.
-    delivered: bool,
+    /// Length of the frame at the front of the buffer that the last `poll` returned; it is
+    /// released on the next call. Bytes after it (read past a rejected candidate) stay.
+    delivered: usize,
+    /// Payload offset of the next sub-payload of the candidate at the front of the buffer.
+    walk: usize,
     stats: FramerStats,
 }
 
@@ -55,16 +65,31 @@ impl core::fmt::Debug for Framer {
     }
 }
 
+/// What the walk of the candidate's sub-payloads found so far.
+enum Walk {
+    /// Consistent with the bytes present.
+    Open,
+    /// Cannot end exactly at the checksum.
+    Broken,
+}
+
 impl Framer {
     /// A framer with no pending bytes.
     pub const fn new() -> Self {
-        Framer { buf: [0; MAX_FRAME], len: 0, delivered: false, stats: FramerStats {
-            frames: 0,
-            bad_checksum: 0,
-            malformed: 0,
-            skipped_bytes: 0,
-            frame_bytes: 0,
-        } }
+        Framer {
+            buf: [0; MAX_FRAME],
+            len: 0,
+            delivered: 0,
+            walk: 0,
+            stats: FramerStats {
+                frames: 0,
+                bad_checksum: 0,
+                malformed: 0,
+                truncated: 0,
+                skipped_bytes: 0,
+                frame_bytes: 0,
+            },
+        }
     }
 
     /// Counters since creation.
@@ -74,15 +99,16 @@ impl Framer {
 
     /// Bytes held while waiting for the rest of a frame.
     pub fn pending(&self) -> usize {
-        if self.delivered { 0 } else { self.len }
+        self.len - self.delivered
     }
 
     /// Drops pending bytes (counted as skipped): use after the port was reopened, so the tail of
     /// a frame from before the reconnect is not glued to bytes from after it.
     pub fn reset(&mut self) {
-        self.stats.skipped_bytes += self.pending() as u64;
+        self.release();
+        self.stats.skipped_bytes += self.len as u64;
         self.len = 0;
-        self.delivered = false;
+        self.walk = 0;
     }
 
     /// Consumes bytes from the front of `input` until one complete valid frame is found, and
@@ -90,10 +116,30 @@ impl Framer {
     /// of an incomplete frame are kept for the next call. Call it in a loop:
     /// `while let Some(payload) = framer.poll(&mut rest) { … }`.
     pub fn poll(&mut self, input: &mut &[u8]) -> Option<&[u8]> {
-        if self.delivered {
-            self.len = 0;
-            self.delivered = false;
+        self.run(input, false)
+    }
+
+    /// At the end of a finite input: gives up the incomplete candidate (counted as truncated) and
+    /// returns the complete frames found inside the pending bytes, one per call, until `None`;
+    /// then nothing is pending.
+    pub fn finish(&mut self) -> Option<&[u8]> {
+        self.run(&mut &[][..], true)
+    }
+
+    /// Releases the frame returned last time, keeping the bytes buffered after it.
+    fn release(&mut self) {
+        if self.delivered > 0 {
+            self.buf.copy_within(self.delivered..self.len, 0);
+            self.len -= self.delivered;
+            self.delivered = 0;
+            self.walk = 0;
+            // What followed the frame in the buffer need not start with a header.
+            self.discard_until_header(0);
         }
+    }
+
+    fn run(&mut self, input: &mut &[u8], at_end: bool) -> Option<&[u8]> {
+        self.release();
         loop {
             if self.len == 0 {
                 // Fast path: skip to the next candidate header in the caller's bytes.
@@ -113,13 +159,29 @@ impl Framer {
                 self.resync();
                 continue;
             }
-            if self.len >= 3 && usize::from(self.buf[2]) < MIN_PAYLOAD {
-                self.resync();
-                continue;
+            if self.len >= 3 {
+                if usize::from(self.buf[2]) < MIN_PAYLOAD {
+                    self.resync();
+                    continue;
+                }
+                if let Walk::Broken = self.advance_walk() {
+                    self.stats.malformed += 1;
+                    self.resync();
+                    continue;
+                }
             }
-            let need = if self.len < 3 { 3 } else { usize::from(self.buf[2]) + OVERHEAD };
+            let need = if self.len < 3 {
+                3
+            } else {
+                usize::from(self.buf[2]) + OVERHEAD
+            };
             if self.len < need {
                 if input.is_empty() {
+                    if at_end && self.len > 0 {
+                        self.stats.truncated += 1;
+                        self.resync();
+                        continue;
+                    }
                     return None;
                 }
                 let take = (need - self.len).min(input.len());
@@ -133,26 +195,51 @@ impl Framer {
                 self.resync();
                 continue;
             }
-            if !is_well_formed(&self.buf[3..need - 1]) {
-                self.stats.malformed += 1;
-                self.resync();
-                continue;
-            }
             self.stats.frames += 1;
             self.stats.frame_bytes += need as u64;
-            self.delivered = true;
+            self.delivered = need;
             return Some(&self.buf[3..need - 1]);
         }
+    }
+
+    /// Follows the candidate's sub-payloads over the bytes present.
+    fn advance_walk(&mut self) -> Walk {
+        let payload_len = usize::from(self.buf[2]);
+        let present = (self.len - 3).min(payload_len);
+        while self.walk < payload_len {
+            if self.walk + 2 > payload_len {
+                return Walk::Broken; // an ID with no room for its SLEN
+            }
+            if self.walk + 2 > present {
+                break; // SLEN not received yet
+            }
+            let next = self.walk + 2 + usize::from(self.buf[3 + self.walk + 1]);
+            if next > payload_len {
+                return Walk::Broken;
+            }
+            self.walk = next;
+        }
+        Walk::Open
     }
 
     /// Gives up the candidate at `buf[0]`: skips that byte and moves the buffer to the next `AA`
     /// inside it (or empties it), so the rejected bytes are searched again.
     fn resync(&mut self) {
-        let next = self.buf[1..self.len].iter().position(|&b| b == HEADER_0).map(|i| i + 1);
+        self.discard_until_header(1);
+    }
+
+    /// Drops the buffered bytes before the first `AA` at or after `start` (all if none), and
+    /// restarts the walk for the new candidate.
+    fn discard_until_header(&mut self, start: usize) {
+        let next = self.buf[start.min(self.len)..self.len]
+            .iter()
+            .position(|&b| b == HEADER_0)
+            .map(|i| i + start);
         let drop = next.unwrap_or(self.len);
         self.stats.skipped_bytes += drop as u64;
         self.buf.copy_within(drop..self.len, 0);
         self.len -= drop;
+        self.walk = 0;
     }
 }
 
@@ -186,6 +273,36 @@ mod tests {
         input.extend_from_slice(&STOP);
         assert_eq!(frames(&mut f, &input).len(), 1);
         assert_eq!(f.stats().skipped_bytes, 6);
+    }
+
+    #[test]
+    fn finish_finds_frames_inside_an_incomplete_candidate() {
+        let mut f = Framer::new();
+        // A false header claiming 0x30 payload bytes, whose walk stays consistent (one
+        // sub-payload of 0x2E bytes), followed by a real frame and then the end of the input.
+        let mut input = vec![0xAA, 0x55, 0x30, 0x01, 0x2E];
+        input.extend_from_slice(&STOP);
+        assert!(frames(&mut f, &input).is_empty());
+        assert_eq!(f.pending(), input.len());
+        let mut got = Vec::new();
+        while let Some(p) = f.finish() {
+            got.push(p.to_vec());
+        }
+        assert_eq!(got, vec![STOP[3..9].to_vec()]);
+        assert_eq!(f.pending(), 0);
+        assert_eq!(f.stats().truncated, 1);
+        assert_eq!(f.stats().skipped_bytes, 5);
+    }
+
+    #[test]
+    fn broken_walk_rejects_before_the_claimed_length_arrives() {
+        let mut f = Framer::new();
+        // LEN 0xF0, but the first sub-payload claims 0xFF bytes: impossible, rejected at once.
+        let mut input = vec![0xAA, 0x55, 0xF0, 0x01, 0xFF];
+        input.extend_from_slice(&STOP);
+        assert_eq!(frames(&mut f, &input), vec![STOP[3..9].to_vec()]);
+        assert_eq!(f.stats().malformed, 1);
+        assert_eq!(f.pending(), 0);
     }
 
     #[test]

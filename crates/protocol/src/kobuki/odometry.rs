@@ -77,7 +77,15 @@ impl Odometry {
 
     /// Odometry at the origin, waiting for its first reading.
     pub const fn new() -> Self {
-        Odometry { last: None, pose: Pose2 { x: 0.0, y: 0.0, theta: 0.0 }, jump_limit: Self::DEFAULT_JUMP_LIMIT }
+        Odometry {
+            last: None,
+            pose: Pose2 {
+                x: 0.0,
+                y: 0.0,
+                theta: 0.0,
+            },
+            jump_limit: Self::DEFAULT_JUMP_LIMIT,
+        }
     }
 
     /// With a different jump limit (ticks per update; above it a step is taken as a restart).
@@ -93,7 +101,10 @@ impl Odometry {
 
     /// Moves the pose (e.g. to a localisation fix); the encoder baseline is kept.
     pub fn set_pose(&mut self, pose: Pose2) {
-        self.pose = Pose2 { theta: wrap_angle(pose.theta), ..pose };
+        self.pose = Pose2 {
+            theta: wrap_angle(pose.theta),
+            ..pose
+        };
     }
 
     /// Forgets the encoder baseline: the next reading becomes the new zero. Call after the port
@@ -113,11 +124,16 @@ impl Odometry {
         };
         let left_ticks = tick_delta(last_left, left);
         let right_ticks = tick_delta(last_right, right);
-        if left_ticks.unsigned_abs() > self.jump_limit || right_ticks.unsigned_abs() > self.jump_limit {
+        if left_ticks.unsigned_abs() > self.jump_limit
+            || right_ticks.unsigned_abs() > self.jump_limit
+        {
             if let Some(h) = heading {
                 self.pose.theta = wrap_angle(h);
             }
-            return OdometryUpdate::Jump { left_ticks, right_ticks };
+            return OdometryUpdate::Jump {
+                left_ticks,
+                right_ticks,
+            };
         }
         let dl = f64::from(left_ticks) * M_PER_TICK;
         let dr = f64::from(right_ticks) * M_PER_TICK;
@@ -129,7 +145,12 @@ impl Odometry {
         self.pose.x += distance * self.pose.theta.cos();
         self.pose.y += distance * self.pose.theta.sin();
         self.pose.theta = wrap_angle(self.pose.theta + dtheta);
-        OdometryUpdate::Step { left_ticks, right_ticks, distance, dtheta }
+        OdometryUpdate::Step {
+            left_ticks,
+            right_ticks,
+            distance,
+            dtheta,
+        }
     }
 }
 
@@ -146,12 +167,20 @@ pub struct GyroHeading {
 impl GyroHeading {
     /// Starts at heading 0.
     pub const fn new() -> Self {
-        GyroHeading { offset: None, base: 0.0, heading: None }
+        GyroHeading {
+            offset: None,
+            base: 0.0,
+            heading: None,
+        }
     }
 
     /// Starts at heading `initial` (rad).
     pub fn starting_at(initial: f64) -> Self {
-        GyroHeading { offset: None, base: wrap_angle(initial), heading: None }
+        GyroHeading {
+            offset: None,
+            base: wrap_angle(initial),
+            heading: None,
+        }
     }
 
     /// Takes one inertial angle reading (0.01°) and returns the heading in (−π, π].
@@ -214,7 +243,10 @@ mod tests {
             o.update((-t) as u16, t as u16, None);
         }
         let p = o.pose();
-        assert!((p.theta - core::f64::consts::FRAC_PI_2).abs() < 1e-3, "{p:?}");
+        assert!(
+            (p.theta - core::f64::consts::FRAC_PI_2).abs() < 1e-3,
+            "{p:?}"
+        );
         assert!(p.x.abs() < 1e-12);
     }
 
@@ -239,7 +271,10 @@ mod tests {
         // power-cycled base: counters restart near 0 — a jump, not a 10000-tick step
         assert!(matches!(o.update(5, 5, None), OdometryUpdate::Jump { .. }));
         assert_eq!(o.pose().x, x);
-        assert!(matches!(o.update(105, 105, None), OdometryUpdate::Step { .. }));
+        assert!(matches!(
+            o.update(105, 105, None),
+            OdometryUpdate::Step { .. }
+        ));
         o.rebaseline();
         assert_eq!(o.update(30_000, 30_000, None), OdometryUpdate::Baselined);
         assert!(o.pose().x > x);

@@ -86,6 +86,14 @@ macro_rules! sentence_decoder {
                 }
             }
 
+            /// At the end of a finite input: drops an unterminated sentence (counted as
+            /// skipped). A sentence cannot hide inside another (a `~` restarts), so nothing is
+            /// left to find; returns `None`, for symmetry with the Kobuki decoders.
+            pub fn finish(&mut self) -> Option<$item> {
+                self.framer.reset();
+                None
+            }
+
             /// All sentences completed by `input`, as an iterator (drain it).
             pub fn feed<'a>(&'a mut self, input: &'a [u8]) -> $iter<'a> {
                 $iter { decoder: self, input }

@@ -59,7 +59,10 @@ impl Default for Framer {
 
 impl core::fmt::Debug for Framer {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("Framer").field("pending", &self.pending()).field("stats", &self.stats).finish()
+        f.debug_struct("Framer")
+            .field("pending", &self.pending())
+            .field("stats", &self.stats)
+            .finish()
     }
 }
 
@@ -152,7 +155,10 @@ impl Framer {
                     self.in_sentence = false;
                     self.stats.sentences += 1;
                     self.stats.sentence_bytes += (self.len + 2) as u64;
-                    return Some(Sentence { kind: self.buf[0], body: &self.buf[1..self.len] });
+                    return Some(Sentence {
+                        kind: self.buf[0],
+                        body: &self.buf[1..self.len],
+                    });
                 }
                 _ => {
                     *input = &input[1..];
@@ -180,7 +186,14 @@ mod tests {
     fn garbage_and_restart() {
         let mut f = Framer::new();
         let got = sentences(&mut f, b"xx~*Dead~*DeadZone`\r\n~!A|1`~\x01x`~`~$B|2`zz");
-        assert_eq!(got, vec![('*', "DeadZone".into()), ('!', "A|1".into()), ('$', "B|2".into())]);
+        assert_eq!(
+            got,
+            vec![
+                ('*', "DeadZone".into()),
+                ('!', "A|1".into()),
+                ('$', "B|2".into())
+            ]
+        );
         let s = f.stats();
         assert_eq!((s.interrupted, s.non_printable, s.empty), (1, 1, 1));
         // xx(2) + ~*Dead(6) + \r\n(2) + ~\x01(2) + x`(2) + ~`(2) + zz(2)

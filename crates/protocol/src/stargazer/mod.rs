@@ -30,7 +30,9 @@ pub use framer::{ETX, Framer, FramerStats, STX, Sentence};
 pub use number::Centi;
 pub use reply::{DeadZoneSpelling, Dialect, Landmark, Mode, ParseError, Pose, Reply};
 pub use request::{Request, names};
-pub use session::{Event, FailReason, QueueError, Session, SessionConfig, SessionState, SessionStats};
+pub use session::{
+    Event, FailReason, QueueError, Session, SessionConfig, SessionState, SessionStats,
+};
 pub use text::{Name, Text, TextError, Value};
 
 use crate::EncodeError;
@@ -49,11 +51,16 @@ pub struct SentenceBuf {
 }
 
 impl SentenceBuf {
-    fn build(encode: impl FnOnce(&mut [u8]) -> Result<usize, EncodeError>) -> Result<Self, EncodeError> {
+    fn build(
+        encode: impl FnOnce(&mut [u8]) -> Result<usize, EncodeError>,
+    ) -> Result<Self, EncodeError> {
         let mut bytes = [0u8; MAX_SENTENCE];
         let len = encode(&mut bytes)?;
         // Invariant: encoders refuse bodies over MAX_BODY, so len <= MAX_SENTENCE < 256.
-        Ok(SentenceBuf { bytes, len: len as u8 })
+        Ok(SentenceBuf {
+            bytes,
+            len: len as u8,
+        })
     }
 
     /// The sentence's bytes.

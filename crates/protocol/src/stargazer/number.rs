@@ -117,8 +117,23 @@ mod tests {
         assert_eq!(Centi::parse(b"240"), Some(Centi(24000)));
         assert_eq!(Centi::parse(b"12.0"), Some(Centi(1200)));
         assert_eq!(Centi::parse(b"1.239"), Some(Centi(123)));
-        for bad in [&b""[..], b"+", b"1.", b".5", b"1.2.3", b"12a", b"--1", b"12345678.00", b" 1"] {
-            assert_eq!(Centi::parse(bad), None, "{:?}", String::from_utf8_lossy(bad));
+        for bad in [
+            &b""[..],
+            b"+",
+            b"1.",
+            b".5",
+            b"1.2.3",
+            b"12a",
+            b"--1",
+            b"12345678.00",
+            b" 1",
+        ] {
+            assert_eq!(
+                Centi::parse(bad),
+                None,
+                "{:?}",
+                String::from_utf8_lossy(bad)
+            );
         }
     }
 

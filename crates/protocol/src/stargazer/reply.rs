@@ -185,7 +185,13 @@ fn is_dead_zone(name: &[u8]) -> bool {
     }
 }
 
-fn landmark(id: &[u8], a: &[u8], x: &[u8], y: &[u8], z: Option<&[u8]>) -> Result<Landmark, ParseError> {
+fn landmark(
+    id: &[u8],
+    a: &[u8],
+    x: &[u8],
+    y: &[u8],
+    z: Option<&[u8]>,
+) -> Result<Landmark, ParseError> {
     let num = |f: &[u8], what| Centi::parse(f).ok_or(ParseError(what));
     Ok(Landmark {
         id: parse_id(id).ok_or(ParseError("landmark ID is not 1-9 digits"))?,
@@ -215,10 +221,19 @@ fn parse_pose(body: &[u8]) -> Result<Pose, ParseError> {
             return Err(ParseError("field count does not match the landmark count"));
         }
         let first = landmark(f[0], f[1], f[2], f[3], Some(f[4]))?;
-        let second = if count == 2 { Some(landmark(f[5], f[6], f[7], f[8], Some(f[9]))?) } else { None };
-        return Ok(Pose { dialect: Dialect::Count, first, second });
+        let second = if count == 2 {
+            Some(landmark(f[5], f[6], f[7], f[8], Some(f[9]))?)
+        } else {
+            None
+        };
+        return Ok(Pose {
+            dialect: Dialect::Count,
+            first,
+            second,
+        });
     }
-    let mode = Mode::from_letter(lead).ok_or(ParseError("result starts with neither I, F, Z nor a digit"))?;
+    let mode = Mode::from_letter(lead)
+        .ok_or(ParseError("result starts with neither I, F, Z nor a digit"))?;
     match n {
         5 => Ok(Pose {
             dialect: Dialect::ModeLetter(mode),
@@ -270,7 +285,10 @@ impl Reply {
     /// The ID of a `~*MAPID|id`` message (a landmark newly mapped while map building).
     pub fn map_id(&self) -> Option<u32> {
         match self {
-            Reply::Message { name, value: Some(v) } if name.as_str() == "MAPID" => parse_id(v.as_bytes()),
+            Reply::Message {
+                name,
+                value: Some(v),
+            } if name.as_str() == "MAPID" => parse_id(v.as_bytes()),
             _ => None,
         }
     }
@@ -294,10 +312,14 @@ impl Reply {
             Reply::DeadZone(DeadZoneSpelling::Spaced) => out.extend(b"*Dead zone"),
             Reply::Ack { name, value } => write_name_value(&mut out, b'!', name, value.as_ref()),
             Reply::Value { name, value } => write_name_value(&mut out, b'$', name, Some(value)),
-            Reply::Message { name, value } => write_name_value(&mut out, b'*', name, value.as_ref()),
+            Reply::Message { name, value } => {
+                write_name_value(&mut out, b'*', name, value.as_ref())
+            }
         }
         if out.len() - 2 > MAX_BODY {
-            return Err(EncodeError::Unrepresentable("sentence body longer than the decoders accept"));
+            return Err(EncodeError::Unrepresentable(
+                "sentence body longer than the decoders accept",
+            ));
         }
         out.push(ETX);
         out.finish()
@@ -327,13 +349,19 @@ fn write_landmark_numbers(out: &mut Out<'_>, l: &Landmark) -> Result<(), &'stati
 }
 
 fn write_z(out: &mut Out<'_>, l: &Landmark) -> Result<(), &'static str> {
-    let z = l.z_cm.ok_or("this result format needs the landmark height z")?;
+    let z = l
+        .z_cm
+        .ok_or("this result format needs the landmark height z")?;
     out.push(b'|');
     z.write(out, false)
 }
 
 fn check_id(id: u32) -> Result<u32, &'static str> {
-    if id > 999_999_999 { Err("landmark ID beyond 9 digits") } else { Ok(id) }
+    if id > 999_999_999 {
+        Err("landmark ID beyond 9 digits")
+    } else {
+        Ok(id)
+    }
 }
 
 fn write_pose(out: &mut Out<'_>, p: &Pose) -> Result<(), &'static str> {
@@ -389,9 +417,18 @@ mod tests {
 
     #[test]
     fn dead_zone_spellings() {
-        assert_eq!(parse("~*DeadZone`"), Ok(Reply::DeadZone(DeadZoneSpelling::Compact)));
-        assert_eq!(parse("~*Dead zone`"), Ok(Reply::DeadZone(DeadZoneSpelling::Spaced)));
-        assert_eq!(parse("~*DEAD_ZONE`"), Ok(Reply::DeadZone(DeadZoneSpelling::Compact)));
+        assert_eq!(
+            parse("~*DeadZone`"),
+            Ok(Reply::DeadZone(DeadZoneSpelling::Compact))
+        );
+        assert_eq!(
+            parse("~*Dead zone`"),
+            Ok(Reply::DeadZone(DeadZoneSpelling::Spaced))
+        );
+        assert_eq!(
+            parse("~*DEAD_ZONE`"),
+            Ok(Reply::DeadZone(DeadZoneSpelling::Compact))
+        );
         assert!(matches!(parse("~*DeadZones`"), Ok(Reply::Message { .. })));
         assert!(matches!(parse("~*Dead`"), Ok(Reply::Message { .. })));
     }
@@ -427,15 +464,47 @@ mod tests {
 
     #[test]
     fn encode_rejects_inconsistent_poses() {
-        let l = Landmark { id: 5, z_cm: None, ..Default::default() };
-        let p = |dialect, first, second| Reply::Pose(Pose { dialect, first, second });
-        assert!(p(Dialect::ModeLetter(Mode::Normal), l, None).to_sentence().is_err());
-        assert!(p(Dialect::IdLast(Mode::Normal), l, Some(l)).to_sentence().is_err());
-        let with_z = Landmark { z_cm: Some(Centi(100)), ..l };
-        assert!(p(Dialect::IdLast(Mode::Normal), with_z, None).to_sentence().is_err());
-        assert!(p(Dialect::ModeLetter(Mode::Normal), with_z, Some(with_z)).to_sentence().is_err());
+        let l = Landmark {
+            id: 5,
+            z_cm: None,
+            ..Default::default()
+        };
+        let p = |dialect, first, second| {
+            Reply::Pose(Pose {
+                dialect,
+                first,
+                second,
+            })
+        };
+        assert!(
+            p(Dialect::ModeLetter(Mode::Normal), l, None)
+                .to_sentence()
+                .is_err()
+        );
+        assert!(
+            p(Dialect::IdLast(Mode::Normal), l, Some(l))
+                .to_sentence()
+                .is_err()
+        );
+        let with_z = Landmark {
+            z_cm: Some(Centi(100)),
+            ..l
+        };
+        assert!(
+            p(Dialect::IdLast(Mode::Normal), with_z, None)
+                .to_sentence()
+                .is_err()
+        );
+        assert!(
+            p(Dialect::ModeLetter(Mode::Normal), with_z, Some(with_z))
+                .to_sentence()
+                .is_err()
+        );
         assert_eq!(
-            p(Dialect::Count, with_z, None).to_sentence().unwrap().as_str(),
+            p(Dialect::Count, with_z, None)
+                .to_sentence()
+                .unwrap()
+                .as_str(),
             "~^15|+0.00|+0.00|+0.00|1.00`"
         );
     }

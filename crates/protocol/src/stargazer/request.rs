@@ -62,29 +62,52 @@ pub enum Request {
 
 impl Request {
     /// `~#CalcStart``.
-    pub const CALC_START: Request = Request::Write { name: names::CALC_START, value: None };
+    pub const CALC_START: Request = Request::Write {
+        name: names::CALC_START,
+        value: None,
+    };
     /// `~#CalcStop``.
-    pub const CALC_STOP: Request = Request::Write { name: names::CALC_STOP, value: None };
+    pub const CALC_STOP: Request = Request::Write {
+        name: names::CALC_STOP,
+        value: None,
+    };
     /// `~#SetEnd``.
-    pub const SET_END: Request = Request::Write { name: names::SET_END, value: None };
+    pub const SET_END: Request = Request::Write {
+        name: names::SET_END,
+        value: None,
+    };
     /// `~#HeightCalc``.
-    pub const HEIGHT_CALC: Request = Request::Write { name: names::HEIGHT_CALC, value: None };
+    pub const HEIGHT_CALC: Request = Request::Write {
+        name: names::HEIGHT_CALC,
+        value: None,
+    };
     /// `~#Reset``.
-    pub const RESET: Request = Request::Write { name: names::RESET, value: None };
+    pub const RESET: Request = Request::Write {
+        name: names::RESET,
+        value: None,
+    };
 
     /// `~#name``: an execution command.
     pub fn command(name: &str) -> Result<Request, TextError> {
-        Ok(Request::Write { name: Name::name(name)?, value: None })
+        Ok(Request::Write {
+            name: Name::name(name)?,
+            value: None,
+        })
     }
 
     /// `~#name|value``: a parameter write.
     pub fn write(name: &str, value: &str) -> Result<Request, TextError> {
-        Ok(Request::Write { name: Name::name(name)?, value: Some(Value::value(value)?) })
+        Ok(Request::Write {
+            name: Name::name(name)?,
+            value: Some(Value::value(value)?),
+        })
     }
 
     /// `~@name``: a parameter read.
     pub fn read(name: &str) -> Result<Request, TextError> {
-        Ok(Request::Read { name: Name::name(name)? })
+        Ok(Request::Read {
+            name: Name::name(name)?,
+        })
     }
 
     /// The name this request carries.
@@ -137,11 +160,15 @@ impl Request {
         let mut out = Out::new(buf);
         out.push(STX);
         match self {
-            Request::Write { name, value } => write_name_value(&mut out, b'#', name, value.as_ref()),
+            Request::Write { name, value } => {
+                write_name_value(&mut out, b'#', name, value.as_ref())
+            }
             Request::Read { name } => write_name_value(&mut out, b'@', name, None),
         }
         if out.len() - 2 > super::MAX_BODY {
-            return Err(EncodeError::Unrepresentable("sentence body longer than the decoders accept"));
+            return Err(EncodeError::Unrepresentable(
+                "sentence body longer than the decoders accept",
+            ));
         }
         out.push(ETX);
         out.finish()
@@ -159,7 +186,10 @@ mod tests {
 
     #[test]
     fn format_and_flags() {
-        assert_eq!(Request::CALC_STOP.to_sentence().unwrap().as_str(), "~#CalcStop`");
+        assert_eq!(
+            Request::CALC_STOP.to_sentence().unwrap().as_str(),
+            "~#CalcStop`"
+        );
         let w = Request::write("MarkHeight", "2200").unwrap();
         assert_eq!(w.to_sentence().unwrap().as_str(), "~#MarkHeight|2200`");
         assert!(w.needs_set_end() && !w.awaits_parameter_update());
@@ -167,9 +197,18 @@ mod tests {
         assert!(Request::SET_END.awaits_parameter_update());
         let r = Request::read("MarkHeight").unwrap();
         assert_eq!(r.to_sentence().unwrap().as_str(), "~@MarkHeight`");
-        assert!(r.is_acked_by(&Reply::Ack { name: names::MARK_HEIGHT, value: None }));
-        assert!(!r.is_acked_by(&Reply::Ack { name: names::MARK_TYPE, value: None }));
-        assert_eq!(Request::parse(b'@', b"A|1"), Err(ParseError("read request with a value")));
+        assert!(r.is_acked_by(&Reply::Ack {
+            name: names::MARK_HEIGHT,
+            value: None
+        }));
+        assert!(!r.is_acked_by(&Reply::Ack {
+            name: names::MARK_TYPE,
+            value: None
+        }));
+        assert_eq!(
+            Request::parse(b'@', b"A|1"),
+            Err(ParseError("read request with a value"))
+        );
         assert!(Request::write("Mark|Height", "1").is_err());
     }
 }

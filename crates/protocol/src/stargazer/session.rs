@@ -295,7 +295,8 @@ impl Session {
     }
 
     fn next_byte_time(&self) -> Duration {
-        self.last_byte_at.map_or(Duration::ZERO, |t| t + self.config.byte_interval)
+        self.last_byte_at
+            .map_or(Duration::ZERO, |t| t + self.config.byte_interval)
     }
 
     /// When the session next needs [`Session::poll_transmit`] or [`Session::handle_timeout`];
@@ -332,7 +333,12 @@ impl Session {
                 // From here on the sensor is being stopped: its results no longer count.
                 self.running = false;
             }
-            self.current = Some(Outstanding { request, sentence, sent: 0, attempt: 1 });
+            self.current = Some(Outstanding {
+                request,
+                sentence,
+                sent: 0,
+                attempt: 1,
+            });
             self.phase = Phase::Sending;
         }
         if self.phase != Phase::Sending || now < self.next_byte_time() {
@@ -343,7 +349,9 @@ impl Session {
         cur.sent += 1;
         self.last_byte_at = Some(now);
         if cur.sent == cur.sentence.as_bytes().len() {
-            self.phase = Phase::AwaitAck { deadline: now + self.config.ack_timeout };
+            self.phase = Phase::AwaitAck {
+                deadline: now + self.config.ack_timeout,
+            };
         }
         Some(byte)
     }
@@ -371,21 +379,35 @@ impl Session {
                 };
                 if limit != 0 && cur.attempt >= limit {
                     let reason = if matches!(self.phase, Phase::AwaitValue { .. }) {
-                        FailReason::NoValue { attempts: cur.attempt }
+                        FailReason::NoValue {
+                            attempts: cur.attempt,
+                        }
                     } else {
-                        FailReason::NoAck { attempts: cur.attempt }
+                        FailReason::NoAck {
+                            attempts: cur.attempt,
+                        }
                     };
                     return Some(self.fail(cur.request, reason));
                 }
                 self.stats.retries += 1;
                 let attempt = cur.attempt + 1;
-                self.current = Some(Outstanding { sent: 0, attempt, ..cur });
+                self.current = Some(Outstanding {
+                    sent: 0,
+                    attempt,
+                    ..cur
+                });
                 self.phase = Phase::Sending;
-                Some(Event::Retrying { request: cur.request, attempt })
+                Some(Event::Retrying {
+                    request: cur.request,
+                    attempt,
+                })
             }
-            Phase::AwaitParameterUpdate { since, deadline } if now >= deadline => {
-                Some(self.fail(cur.request, FailReason::NoParameterUpdate { waited: now - since }))
-            }
+            Phase::AwaitParameterUpdate { since, deadline } if now >= deadline => Some(self.fail(
+                cur.request,
+                FailReason::NoParameterUpdate {
+                    waited: now - since,
+                },
+            )),
             _ => None,
         }
     }
@@ -426,7 +448,9 @@ impl Session {
                 };
                 let request = cur.request;
                 if let Request::Read { .. } = request {
-                    self.phase = Phase::AwaitValue { deadline: now + self.config.ack_timeout };
+                    self.phase = Phase::AwaitValue {
+                        deadline: now + self.config.ack_timeout,
+                    };
                     return None;
                 }
                 if request.awaits_parameter_update() {
@@ -435,24 +459,41 @@ impl Session {
                     } else {
                         self.config.parameter_update_timeout
                     };
-                    self.phase = Phase::AwaitParameterUpdate { since: now, deadline: now + wait };
-                    return Some(Event::Acknowledged { request, echoed: *value });
+                    self.phase = Phase::AwaitParameterUpdate {
+                        since: now,
+                        deadline: now + wait,
+                    };
+                    return Some(Event::Acknowledged {
+                        request,
+                        echoed: *value,
+                    });
                 }
                 self.finish_current();
                 if request == Request::CALC_START {
                     self.running = true;
                     return Some(Event::Running);
                 }
-                Some(Event::Acknowledged { request, echoed: *value })
+                Some(Event::Acknowledged {
+                    request,
+                    echoed: *value,
+                })
             }
             Reply::Value { name, value } => {
                 let matches_read = self
                     .current
                     .is_some_and(|c| matches!(c.request, Request::Read { name: n } if n == *name));
                 // The value also settles a read whose `~!` echo was lost.
-                if matches_read && matches!(self.phase, Phase::AwaitValue { .. } | Phase::AwaitAck { .. }) {
+                if matches_read
+                    && matches!(
+                        self.phase,
+                        Phase::AwaitValue { .. } | Phase::AwaitAck { .. }
+                    )
+                {
                     self.finish_current();
-                    return Some(Event::Value { name: *name, value: *value });
+                    return Some(Event::Value {
+                        name: *name,
+                        value: *value,
+                    });
                 }
                 self.stats.unexpected_replies += 1;
                 None

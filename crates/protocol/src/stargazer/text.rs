@@ -28,7 +28,10 @@ impl fmt::Display for TextError {
         match self {
             TextError::TooLong { capacity } => write!(f, "longer than {capacity} bytes"),
             TextError::BadByte { index, byte } => {
-                write!(f, "byte 0x{byte:02X} at {index} is not allowed in a StarGazer field")
+                write!(
+                    f,
+                    "byte 0x{byte:02X} at {index} is not allowed in a StarGazer field"
+                )
             }
             TextError::Empty => f.write_str("empty name"),
         }
@@ -57,7 +60,10 @@ pub type Value = Text<{ super::MAX_BODY }>;
 
 impl<const N: usize> Default for Text<N> {
     fn default() -> Self {
-        Text { bytes: [0; N], len: 0 }
+        Text {
+            bytes: [0; N],
+            len: 0,
+        }
     }
 }
 
@@ -77,7 +83,10 @@ impl<const N: usize> Text<N> {
             bytes[i] = b;
             i += 1;
         }
-        Ok(Text { bytes, len: s.len() as u8 })
+        Ok(Text {
+            bytes,
+            len: s.len() as u8,
+        })
     }
 
     /// A value: printable ASCII, `|` allowed.
@@ -158,12 +167,33 @@ mod tests {
     #[test]
     fn validation() {
         assert_eq!(Name::name("MarkHeight").unwrap(), "MarkHeight");
-        assert_eq!(Name::name("a|b"), Err(TextError::BadByte { index: 1, byte: b'|' }));
+        assert_eq!(
+            Name::name("a|b"),
+            Err(TextError::BadByte {
+                index: 1,
+                byte: b'|'
+            })
+        );
         assert!(Value::value("a|b").is_ok());
         assert_eq!(Name::name(""), Err(TextError::Empty));
-        assert_eq!(Value::value("x`"), Err(TextError::BadByte { index: 1, byte: b'`' }));
-        assert_eq!(Value::value("\u{e9}"), Err(TextError::BadByte { index: 0, byte: 0xC3 }));
-        assert_eq!(Name::name(&"x".repeat(33)), Err(TextError::TooLong { capacity: 32 }));
+        assert_eq!(
+            Value::value("x`"),
+            Err(TextError::BadByte {
+                index: 1,
+                byte: b'`'
+            })
+        );
+        assert_eq!(
+            Value::value("\u{e9}"),
+            Err(TextError::BadByte {
+                index: 0,
+                byte: 0xC3
+            })
+        );
+        assert_eq!(
+            Name::name(&"x".repeat(33)),
+            Err(TextError::TooLong { capacity: 32 })
+        );
         const N: Name = Name::literal("CalcStop");
         assert_eq!(N.as_str(), "CalcStop");
     }
