@@ -29,7 +29,9 @@ fn saturate(v: f64) -> i16 {
 
 impl BaseControl {
     /// The Base Control command for a body velocity: `v` forward (m/s), `omega`
-    /// counter-clockwise (rad/s), computed as the official driver does and saturated to 16 bits.
+    /// counter-clockwise (rad/s), computed as the official driver does, with two fixes: values are
+    /// rounded and saturated to 16 bits (the driver truncates and wraps), and an arc whose radius
+    /// rounds to the reserved value 1 mm is sent as the turn in place it would be read as.
     /// A non-finite input gives [`BaseControl::STOP`].
     pub fn from_twist(v: f64, omega: f64) -> BaseControl {
         if !v.is_finite() || !omega.is_finite() {
@@ -42,7 +44,9 @@ impl BaseControl {
             };
         }
         let radius = 1000.0 * v / omega;
-        if v.abs() < EPSILON || radius.abs() <= 1.0 {
+        // An arc whose radius rounds to 1 mm would be read by the firmware as "turn in place"
+        // with a different speed meaning, so it is sent as one.
+        if v.abs() < EPSILON || radius.abs() <= 1.0 || radius.round() == 1.0 {
             return BaseControl {
                 speed: saturate(HALF_BASE_MM * omega),
                 radius: 1,
