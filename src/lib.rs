@@ -5,6 +5,7 @@
 //! mode machine and executor in [`control`]) and a thin I/O shell ([`daemon`]).
 
 pub use apprentice_learn as learn;
+pub use apprentice_protocol::{capture, kobuki, stargazer};
 
 pub mod config;
 pub mod control;

@@ -13,4 +13,4 @@ pub use format::{
 };
 pub use reader::{CaptureError, CaptureErrorKind, Reader};
 pub use recorder::Recorder;
-pub use replay::{Decoded, Replay, Replayer};
+pub use replay::{Decoded, Finish, Replay, Replayer};

@@ -71,6 +71,16 @@ impl Replayer {
         }
     }
 
+    /// At the end of the capture: the frames still held inside incomplete candidates (see
+    /// [`FeedbackDecoder::finish`]), as `(device, direction, item)`; afterwards nothing is
+    /// pending. Drain it.
+    pub fn finish(&mut self) -> Finish<'_> {
+        Finish {
+            replayer: self,
+            stage: 0,
+        }
+    }
+
     /// Counters of the Kobuki decoders `(rx, tx)`.
     pub fn kobuki_stats(&self) -> (kobuki::Stats, kobuki::Stats) {
         (self.kobuki_rx.stats(), self.kobuki_tx.stats())
@@ -112,6 +122,46 @@ impl Iterator for Replay<'_> {
             (Device::StarGazer, RecordKind::Rx) => r.stargazer_rx.poll(data).map(Decoded::Reply),
             (Device::StarGazer, RecordKind::Tx) => r.stargazer_tx.poll(data).map(Decoded::Request),
             _ => None,
+        }
+    }
+}
+
+/// Iterator over what the decoders still held at the end; see [`Replayer::finish`].
+#[must_use = "pending frames are decoded only while the iterator is driven"]
+pub struct Finish<'a> {
+    replayer: &'a mut Replayer,
+    stage: u8,
+}
+
+impl Iterator for Finish<'_> {
+    type Item = (Device, RecordKind, Decoded);
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let r = &mut *self.replayer;
+        loop {
+            let item = match self.stage {
+                0 => r
+                    .kobuki_rx
+                    .finish()
+                    .map(|f| (Device::Kobuki, RecordKind::Rx, Decoded::Feedback(f))),
+                1 => r
+                    .kobuki_tx
+                    .finish()
+                    .map(|c| (Device::Kobuki, RecordKind::Tx, Decoded::Command(c))),
+                2 => r
+                    .stargazer_rx
+                    .finish()
+                    .map(|x| (Device::StarGazer, RecordKind::Rx, Decoded::Reply(x))),
+                3 => r
+                    .stargazer_tx
+                    .finish()
+                    .map(|x| (Device::StarGazer, RecordKind::Tx, Decoded::Request(x))),
+                _ => return None,
+            };
+            match item {
+                Some(i) => return Some(i),
+                None => self.stage += 1,
+            }
         }
     }
 }
