@@ -24,7 +24,7 @@ fn kobuki_dirty_stream(frames: usize) -> Vec<u8> {
     let f = real_frame();
     let mut s = Vec::new();
     for k in 0..frames {
-        if k % 2 == 0 {
+        if k.is_multiple_of(2) {
             s.extend_from_slice(&[0x00, 0xAA, 0x13, 0xAA, 0x55, 0x02, 0x7F]);
             s.extend_from_slice(&f[..(k * 7) % 80 + 1]);
         }

@@ -74,7 +74,7 @@ fn kobuki_hot_path_allocates_nothing() {
     let frame = common::real_kobuki_frame();
     let mut stream = Vec::new();
     for k in 0..1000u32 {
-        if k % 100 == 0 {
+        if k.is_multiple_of(100) {
             stream.extend_from_slice(&[0x00, 0xAA, 0x55, 0x4D]);
             stream.extend_from_slice(&frame[..40]);
         }

@@ -154,7 +154,7 @@ fn results_are_ignored_until_calc_start_is_acknowledged() {
     let mut sensor = Sensor::new(obedient);
     // The sensor streams results every 100 ms all along.
     let stream = |now: Duration| {
-        if now.as_millis() % 100 == 0 {
+        if now.as_millis().is_multiple_of(100) {
             vec![pose_reply()]
         } else {
             vec![]

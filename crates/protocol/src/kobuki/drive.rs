@@ -9,7 +9,7 @@ pub const WHEEL_RADIUS_M: f64 = 0.035;
 /// Encoder ticks per wheel revolution.
 pub const TICKS_PER_REV: f64 = 2578.33;
 /// Wheel rotation per encoder tick (rad).
-pub const RAD_PER_TICK: f64 = 0.002436916871363930;
+pub const RAD_PER_TICK: f64 = 0.002_436_916_871_363_93;
 /// Wheel travel per encoder tick (m).
 pub const M_PER_TICK: f64 = 0.000085292090497737;
 /// The base's top speed (m/s).

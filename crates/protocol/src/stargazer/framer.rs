@@ -138,7 +138,7 @@ impl Framer {
             self.buf[self.len..self.len + run].copy_from_slice(&input[..run]);
             self.len += run;
             *input = &input[run..];
-            let Some(&b) = input.first() else { return None };
+            let &b = input.first()?;
             match b {
                 STX => {
                     self.stats.interrupted += 1;

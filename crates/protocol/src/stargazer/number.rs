@@ -19,7 +19,7 @@ impl Centi {
     /// The nearest representable value; `None` when not finite or beyond 7 integer digits.
     pub fn from_f64(v: f64) -> Option<Centi> {
         let h = (v * 100.0).round();
-        (h.is_finite() && h.abs() <= f64::from(MAX_HUNDREDTHS)).then(|| Centi(h as i32))
+        (h.is_finite() && h.abs() <= f64::from(MAX_HUNDREDTHS)).then_some(Centi(h as i32))
     }
 
     /// Parses `[+|-]digits[.digits]`: 1–7 integer digits; fractional digits beyond the second
