@@ -1,6 +1,6 @@
 //! The Kobuki feedback decoder on arbitrary bytes: never panics, the first byte picks a chunking
 //! that must give the same frames as one piece, every byte is accounted for, and every decoded
-//! frame re-encodes to bytes that decode to the same frame.
+//! non-empty frame re-encodes to bytes that decode to the same frame.
 #![no_main]
 
 use apprentice_protocol::kobuki::{Feedback, FeedbackDecoder};
@@ -27,7 +27,12 @@ fuzz_target!(|input: &[u8]| {
     let s = d.stats();
     assert_eq!(s.frame_bytes + s.skipped_bytes, data.len() as u64);
     for f in &whole {
-        let bytes = f.to_frame().expect("a decoded frame has a sub-payload");
+        // A valid frame of only unknown or mis-sized sub-payloads decodes to an empty feedback,
+        // which has nothing to re-encode.
+        if *f == Feedback::default() {
+            continue;
+        }
+        let bytes = f.to_frame().expect("a non-empty feedback fits one frame");
         let (again, _) = decode(bytes.as_bytes(), bytes.len());
         assert_eq!(again, vec![*f]);
     }

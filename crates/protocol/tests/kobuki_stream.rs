@@ -368,3 +368,12 @@ fn finish_recovers_frames_held_by_a_false_header_at_the_end() {
     let s = d.stats();
     assert_eq!((s.truncated, s.skipped_bytes, d.pending()), (1, 5, 0));
 }
+
+#[test]
+fn a_valid_frame_of_only_unknown_sub_payloads_is_still_a_frame() {
+    // Evidence of a live stream even if nothing in it is understood: delivered empty, counted.
+    let f = build(&[(0x30, &[1, 2, 3]), (0x31, &[])]);
+    let (got, d) = decode_chunked(&f, &[f.len()]);
+    assert_eq!(got, vec![Feedback::default()]);
+    assert_eq!((d.stats().frames, d.stats().unknown_subpayloads), (1, 2));
+}
