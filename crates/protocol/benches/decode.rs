@@ -1,12 +1,113 @@
 //! Decoder and encoder throughput. The wire carries 11.5 KB/s (Kobuki) and about 400 B/s
 //! (StarGazer); the target is ≥ 200 MB/s for the Kobuki decoder, so decoding never matters.
+//!
+//! Time is the benchmark thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`), so the numbers do not
+//! depend on what else a shared machine runs; `APPRENTICE_BENCH_CLOCK=wall` measures wall-clock
+//! time instead (also the fallback where the clock is missing).
 
 use apprentice_protocol::kobuki::{
     BaseControl, Command, Feedback, FeedbackDecoder, GyroHeading, Odometry,
 };
 use apprentice_protocol::stargazer::ReplyDecoder;
+use criterion::measurement::{Measurement, ValueFormatter};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
+use std::time::Instant;
+
+/// On-CPU time of the calling thread in ns (`CLOCK_THREAD_CPUTIME_ID`).
+fn thread_cpu_ns() -> Option<u64> {
+    if std::env::var_os("APPRENTICE_BENCH_CLOCK").is_some_and(|v| v == "wall") {
+        return None;
+    }
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec into the valid, exclusively borrowed `ts`.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    (rc == 0).then(|| ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64)
+}
+
+/// A criterion measurement of thread CPU time (falls back to wall time).
+struct CpuTime;
+
+impl Measurement for CpuTime {
+    type Intermediate = (Option<u64>, Instant);
+    type Value = u64;
+
+    fn start(&self) -> Self::Intermediate {
+        (thread_cpu_ns(), Instant::now())
+    }
+
+    fn end(&self, (cpu, wall): Self::Intermediate) -> u64 {
+        match (cpu, thread_cpu_ns()) {
+            (Some(a), Some(b)) => b.saturating_sub(a),
+            _ => wall.elapsed().as_nanos() as u64,
+        }
+    }
+
+    fn add(&self, a: &u64, b: &u64) -> u64 {
+        a + b
+    }
+
+    fn zero(&self) -> u64 {
+        0
+    }
+
+    fn to_f64(&self, v: &u64) -> f64 {
+        *v as f64
+    }
+
+    fn formatter(&self) -> &dyn ValueFormatter {
+        &NsFormatter
+    }
+}
+
+struct NsFormatter;
+
+impl ValueFormatter for NsFormatter {
+    fn scale_values(&self, typical_ns: f64, values: &mut [f64]) -> &'static str {
+        let (factor, unit) = match typical_ns {
+            t if t < 1e3 => (1.0, "ns"),
+            t if t < 1e6 => (1e-3, "µs"),
+            t if t < 1e9 => (1e-6, "ms"),
+            _ => (1e-9, "s"),
+        };
+        values.iter_mut().for_each(|v| *v *= factor);
+        unit
+    }
+
+    fn scale_throughputs(
+        &self,
+        typical_ns: f64,
+        throughput: &Throughput,
+        values: &mut [f64],
+    ) -> &'static str {
+        let (per_iter, units): (f64, [&'static str; 4]) = match *throughput {
+            Throughput::Bytes(b) | Throughput::BytesDecimal(b) => {
+                (b as f64, ["B/s", "KB/s", "MB/s", "GB/s"])
+            }
+            Throughput::Elements(e) => (e as f64, ["elem/s", "Kelem/s", "Melem/s", "Gelem/s"]),
+            Throughput::Bits(b) => (b as f64, ["b/s", "Kb/s", "Mb/s", "Gb/s"]),
+        };
+        let typical = per_iter * 1e9 / typical_ns;
+        let k = match typical {
+            t if t < 1e3 => 0,
+            t if t < 1e6 => 1,
+            t if t < 1e9 => 2,
+            _ => 3,
+        };
+        let denominator = 1e3f64.powi(k as i32);
+        values
+            .iter_mut()
+            .for_each(|v| *v = per_iter * 1e9 / *v / denominator);
+        units[k]
+    }
+
+    fn scale_for_machines(&self, _values: &mut [f64]) -> &'static str {
+        "ns"
+    }
+}
 
 fn real_frame() -> Vec<u8> {
     include_str!("../tests/vectors/kobuki-real-frame.hex")
@@ -46,12 +147,13 @@ fn decode_all(stream: &[u8], chunk: usize) -> usize {
     n
 }
 
-fn kobuki(c: &mut Criterion) {
+fn kobuki(c: &mut Criterion<CpuTime>) {
     let clean = kobuki_stream(10_000);
     let dirty = kobuki_dirty_stream(10_000);
     let mut g = c.benchmark_group("kobuki_decode");
     g.throughput(Throughput::Bytes(clean.len() as u64));
-    for chunk in [32usize, 4096] {
+    // 12 bytes is what one read returns at 115200 baud with a 1 ms FTDI latency timer.
+    for chunk in [12usize, 32, 4096] {
         g.bench_function(format!("clean_chunks_{chunk}"), |b| {
             b.iter(|| decode_all(black_box(&clean), chunk))
         });
@@ -92,7 +194,7 @@ fn kobuki(c: &mut Criterion) {
     g.finish();
 }
 
-fn stargazer(c: &mut Criterion) {
+fn stargazer(c: &mut Criterion<CpuTime>) {
     let stream = include_str!("../tests/vectors/stargazer-frames.txt")
         .replace('\n', "")
         .repeat(1000)
@@ -112,5 +214,9 @@ fn stargazer(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, kobuki, stargazer);
+criterion_group! {
+    name = benches;
+    config = Criterion::default().with_measurement(CpuTime);
+    targets = kobuki, stargazer
+}
 criterion_main!(benches);

@@ -65,6 +65,7 @@ impl FeedbackDecoder {
     /// Consumes bytes from the front of `input` up to and including the next valid frame and
     /// returns it; `None` once `input` is used up (an incomplete frame is kept for the next
     /// call). Loop: `while let Some(fb) = dec.poll(&mut rest) { … }`.
+    #[inline]
     pub fn poll(&mut self, input: &mut &[u8]) -> Option<Feedback> {
         let payload = self.framer.poll(input)?;
         Some(Self::typed(payload, &mut self.unknown, &mut self.bad))
@@ -77,6 +78,7 @@ impl FeedbackDecoder {
         Some(Self::typed(payload, &mut self.unknown, &mut self.bad))
     }
 
+    #[inline]
     fn typed(payload: &[u8], unknown: &mut u64, bad: &mut u64) -> Feedback {
         let (fb, report) = Feedback::parse_well_formed(payload);
         *unknown += u64::from(report.unknown);

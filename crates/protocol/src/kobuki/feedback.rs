@@ -85,6 +85,7 @@ impl BasicSensor {
     pub const BATTERY_DANGEROUS_DV: u8 = 132;
 
     /// Decodes the sub-payload data.
+    #[inline]
     pub fn parse(d: &[u8]) -> Option<Self> {
         (d.len() == Self::LEN).then(|| BasicSensor {
             timestamp_ms: u16_at(d, 0),
@@ -157,6 +158,7 @@ impl DockingIr {
     pub const LEN: usize = 3;
 
     /// Decodes the sub-payload data.
+    #[inline]
     pub fn parse(d: &[u8]) -> Option<Self> {
         (d.len() == Self::LEN).then(|| DockingIr {
             right: d[0],
@@ -187,6 +189,7 @@ impl Inertial {
     pub const LEN: usize = 7;
 
     /// Decodes the sub-payload data.
+    #[inline]
     pub fn parse(d: &[u8]) -> Option<Self> {
         (d.len() == Self::LEN).then(|| Inertial {
             angle: i16_at(d, 0),
@@ -230,6 +233,7 @@ impl CliffAdc {
     pub const LEN: usize = 6;
 
     /// Decodes the sub-payload data.
+    #[inline]
     pub fn parse(d: &[u8]) -> Option<Self> {
         (d.len() == Self::LEN).then(|| CliffAdc {
             right: u16_at(d, 0),
@@ -261,6 +265,7 @@ impl Current {
     pub const LEN: usize = 2;
 
     /// Decodes the sub-payload data.
+    #[inline]
     pub fn parse(d: &[u8]) -> Option<Self> {
         (d.len() == Self::LEN).then(|| Current {
             left: d[0],
@@ -316,6 +321,7 @@ impl Version {
     }
 
     /// Decodes the sub-payload data (SLEN 4, or 2 on old firmware).
+    #[inline]
     pub fn parse(d: &[u8]) -> Option<Self> {
         match d.len() {
             4 => Some(Version {
@@ -394,6 +400,7 @@ impl RawGyro {
     }
 
     /// Decodes the sub-payload data; the word count must be a multiple of 3 and match SLEN.
+    #[inline]
     pub fn parse(d: &[u8]) -> Option<Self> {
         let [frame_id, words, rest @ ..] = d else {
             return None;
@@ -444,6 +451,7 @@ impl GpInput {
     pub const LEN: usize = 16;
 
     /// Decodes the sub-payload data.
+    #[inline]
     pub fn parse(d: &[u8]) -> Option<Self> {
         if d.len() != Self::LEN {
             return None;
@@ -483,6 +491,7 @@ impl Udid {
     pub const LEN: usize = 12;
 
     /// Decodes the sub-payload data.
+    #[inline]
     pub fn parse(d: &[u8]) -> Option<Self> {
         (d.len() == Self::LEN).then(|| Udid([u32_at(d, 0), u32_at(d, 4), u32_at(d, 8)]))
     }
@@ -516,6 +525,7 @@ impl ControllerGain {
     pub const LEN: usize = 13;
 
     /// Decodes the sub-payload data.
+    #[inline]
     pub fn parse(d: &[u8]) -> Option<Self> {
         (d.len() == Self::LEN).then(|| ControllerGain {
             kind: d[0],
@@ -605,6 +615,7 @@ impl Feedback {
     }
 
     /// [`Feedback::parse`] for a payload the framer has already checked.
+    #[inline]
     pub(crate) fn parse_well_formed(payload: &[u8]) -> (Feedback, PayloadReport) {
         let mut fb = Feedback::default();
         let mut report = PayloadReport::default();

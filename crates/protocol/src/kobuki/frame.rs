@@ -24,6 +24,7 @@ pub const MAX_FRAME: usize = MAX_PAYLOAD + OVERHEAD;
 
 /// XOR of the given bytes: over `LEN, payload…` it is the checksum; over `LEN, payload…, CS` it is
 /// zero for an intact frame.
+#[inline]
 pub fn checksum(bytes: &[u8]) -> u8 {
     // Folding eight bytes at a time keeps the checksum out of the decoder's profile.
     let mut chunks = bytes.chunks_exact(8);
@@ -56,6 +57,7 @@ pub struct SubPayloads<'a> {
 }
 
 /// The sub-payloads of `payload`, in wire order.
+#[inline]
 pub fn sub_payloads(payload: &[u8]) -> SubPayloads<'_> {
     SubPayloads { rest: payload }
 }
@@ -63,6 +65,7 @@ pub fn sub_payloads(payload: &[u8]) -> SubPayloads<'_> {
 impl<'a> Iterator for SubPayloads<'a> {
     type Item = SubPayload<'a>;
 
+    #[inline]
     fn next(&mut self) -> Option<SubPayload<'a>> {
         let [id, slen, rest @ ..] = self.rest else {
             self.rest = &[];
@@ -80,6 +83,7 @@ impl<'a> Iterator for SubPayloads<'a> {
 }
 
 /// Whether walking `payload` by SLEN ends exactly at its end (the checksum byte on the wire).
+#[inline]
 pub fn is_well_formed(payload: &[u8]) -> bool {
     let mut i = 0usize;
     while i < payload.len() {

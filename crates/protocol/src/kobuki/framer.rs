@@ -17,7 +17,9 @@
 //! The framer copies each frame into its own fixed buffer (at most [`MAX_FRAME`] bytes), so a
 //! frame split across reads costs nothing extra and nothing is allocated.
 
-use super::frame::{HEADER_0, HEADER_1, MAX_FRAME, MIN_PAYLOAD, OVERHEAD, checksum};
+use super::frame::{
+    HEADER_0, HEADER_1, MAX_FRAME, MIN_PAYLOAD, OVERHEAD, checksum, is_well_formed,
+};
 
 /// Counters of a framer's work since it was created.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -62,6 +64,18 @@ impl core::fmt::Debug for Framer {
             .field("pending", &self.pending())
             .field("stats", &self.stats)
             .finish()
+    }
+}
+
+/// The frame length a candidate at the start of `input` claims, when its first three bytes are a
+/// plausible header.
+#[inline]
+fn plausible_header(input: &[u8]) -> Option<usize> {
+    match input {
+        [HEADER_0, HEADER_1, len, ..] if usize::from(*len) >= MIN_PAYLOAD => {
+            Some(usize::from(*len) + OVERHEAD)
+        }
+        _ => None,
     }
 }
 
@@ -115,6 +129,7 @@ impl Framer {
     /// returns its payload (between LEN and CS). Returns `None` once `input` is exhausted; bytes
     /// of an incomplete frame are kept for the next call. Call it in a loop:
     /// `while let Some(payload) = framer.poll(&mut rest) { … }`.
+    #[inline]
     pub fn poll(&mut self, input: &mut &[u8]) -> Option<&[u8]> {
         self.run(input, false)
     }
@@ -153,6 +168,27 @@ impl Framer {
                         *input = &[];
                         return None;
                     }
+                }
+                if let Some(need) = plausible_header(input) {
+                    // Fastest path: a whole valid frame in the caller's bytes is checked there
+                    // and copied once. Anything else is copied and judged by the general path
+                    // below, which applies the same checks in the same order.
+                    if input.len() >= need
+                        && is_well_formed(&input[3..need - 1])
+                        && checksum(&input[2..need]) == 0
+                    {
+                        self.buf[..need].copy_from_slice(&input[..need]);
+                        *input = &input[need..];
+                        self.len = need;
+                        self.stats.frames += 1;
+                        self.stats.frame_bytes += need as u64;
+                        self.delivered = need;
+                        return Some(&self.buf[3..need - 1]);
+                    }
+                    let take = need.min(input.len());
+                    self.buf[..take].copy_from_slice(&input[..take]);
+                    self.len = take;
+                    *input = &input[take..];
                 }
             }
             if self.len >= 2 && self.buf[1] != HEADER_1 {
