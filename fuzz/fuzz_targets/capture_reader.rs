@@ -6,13 +6,17 @@ use apprentice_protocol::capture::{HEADER_LEN, RECORD_HEADER_LEN, Reader, Replay
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|input: &[u8]| {
-    let Some((&first, rest)) = input.split_first() else { return };
+    let Some((&first, rest)) = input.split_first() else {
+        return;
+    };
     let mut data = Vec::new();
     if first & 1 == 1 {
         data.extend_from_slice(&format::encode_header(0));
     }
     data.extend_from_slice(rest);
-    let Ok(mut reader) = Reader::new(&data[..]) else { return };
+    let Ok(mut reader) = Reader::new(&data[..]) else {
+        return;
+    };
     let mut replayer = Replayer::new();
     let mut consumed = HEADER_LEN;
     loop {

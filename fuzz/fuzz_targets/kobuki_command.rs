@@ -18,7 +18,9 @@ fn decode(data: &[u8], chunk: usize) -> Vec<Command> {
 }
 
 fuzz_target!(|input: &[u8]| {
-    let Some((&first, data)) = input.split_first() else { return };
+    let Some((&first, data)) = input.split_first() else {
+        return;
+    };
     let whole = decode(data, data.len());
     assert_eq!(whole, decode(data, usize::from(first % 31) + 1));
     for c in &whole {

@@ -19,7 +19,9 @@ fn decode(data: &[u8], chunk: usize) -> (Vec<Feedback>, FeedbackDecoder) {
 }
 
 fuzz_target!(|input: &[u8]| {
-    let Some((&first, data)) = input.split_first() else { return };
+    let Some((&first, data)) = input.split_first() else {
+        return;
+    };
     let (whole, d) = decode(data, data.len());
     let (chunked, dc) = decode(data, usize::from(first % 97) + 1);
     assert_eq!(whole, chunked);

@@ -15,13 +15,18 @@ fn decode(data: &[u8], chunk: usize) -> (Vec<Reply>, ReplyDecoder) {
 }
 
 fuzz_target!(|input: &[u8]| {
-    let Some((&first, data)) = input.split_first() else { return };
+    let Some((&first, data)) = input.split_first() else {
+        return;
+    };
     let (whole, d) = decode(data, data.len());
     let (chunked, dc) = decode(data, usize::from(first % 41) + 1);
     assert_eq!(whole, chunked);
     assert_eq!(d.stats(), dc.stats());
     let s = d.stats();
-    assert_eq!(s.frame_bytes + s.skipped_bytes + d.pending() as u64, data.len() as u64);
+    assert_eq!(
+        s.frame_bytes + s.skipped_bytes + d.pending() as u64,
+        data.len() as u64
+    );
     for r in &whole {
         let s = r.to_sentence().expect("a decoded sentence formats");
         assert_eq!(decode(s.as_bytes(), 1).0, vec![*r]);

@@ -15,10 +15,15 @@ fn decode(data: &[u8], chunk: usize) -> Vec<Request> {
 }
 
 fuzz_target!(|input: &[u8]| {
-    let Some((&first, data)) = input.split_first() else { return };
+    let Some((&first, data)) = input.split_first() else {
+        return;
+    };
     let whole = decode(data, data.len());
     assert_eq!(whole, decode(data, usize::from(first % 13) + 1));
     for r in &whole {
-        assert_eq!(decode(r.to_sentence().expect("formats").as_bytes(), 1), vec![*r]);
+        assert_eq!(
+            decode(r.to_sentence().expect("formats").as_bytes(), 1),
+            vec![*r]
+        );
     }
 });
