@@ -1,7 +1,7 @@
 //! Serial captures: one documented binary format for the raw traffic of both devices, with
 //! monotonic timestamps, direction and device; a [`Recorder`], a [`Reader`] and a [`Replayer`]
 //! that feeds a capture through exactly the decoders the daemon runs. The layout is in
-//! [`format`] and `docs/protocols.md`.
+//! [`format`](mod@format) and `docs/protocols.md`.
 
 pub mod format;
 mod reader;
