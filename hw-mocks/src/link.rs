@@ -174,14 +174,22 @@ impl Link {
 
     /// Unplugs: the path disappears and the host's reads fail.
     pub(crate) fn unplug(&mut self, now: Duration) {
-        if self.pty.take().is_some() {
+        if self.close(now, "unplugged") {
             self.injector.stats_mut().unplugs += 1;
-            let device = self.device;
-            if let Some(c) = self.capture.as_mut() {
-                c.with(|r| r.closed(now, device, "unplugged"));
-                c.flush();
-            }
         }
+    }
+
+    /// Closes the pseudo-terminal (if open) and marks it in the capture.
+    fn close(&mut self, now: Duration, reason: &str) -> bool {
+        if self.pty.take().is_none() {
+            return false;
+        }
+        let device = self.device;
+        if let Some(c) = self.capture.as_mut() {
+            c.with(|r| r.closed(now, device, reason));
+            c.flush();
+        }
+        true
     }
 
     pub(crate) fn add_fault(&mut self, now: Duration, fault: Fault) {
@@ -343,7 +351,7 @@ impl Link {
     /// Ends the link: unplugged, capture flushed and synced. Returns the capture file and any
     /// capture error.
     pub(crate) fn finish(&mut self, now: Duration) -> (Option<PathBuf>, Option<String>) {
-        self.unplug(now);
+        self.close(now, "simulation ended");
         match self.capture.as_mut() {
             Some(c) => {
                 let err = c.finish();

@@ -335,7 +335,9 @@ fn step(words: &[&str]) -> Result<Step> {
                 duration: duration(d)?,
             },
             _ => {
-                return Err("'teleop' needs '<v> <ω> for <duration>': 'teleop 0.2 0 for 3s'".into());
+                return Err(
+                    "'teleop' needs '<v> <ω> for <duration>': 'teleop 0.2 0 for 3s'".into(),
+                );
             }
         },
         "drive-to" => {
