@@ -198,7 +198,7 @@ pub(crate) fn run(
         Ok(())
     })();
     let finished = r.t;
-    handle.shared().gate.release();
+    // The world stays held at `finished`: see `Simulation::run_scenario`.
     result.map(|()| ScenarioReport {
         started,
         finished,

@@ -256,6 +256,10 @@ impl Engine {
             });
         }
         self.shared.gate.check(now);
+        if self.stopping() {
+            // Stopped while held: end exactly at the held tick, before any of its I/O.
+            return;
+        }
         self.apply_actions();
         self.replugs_due();
         let fast = self.mode == TimeMode::Fast;

@@ -90,6 +90,16 @@ impl Gate {
         }
     }
 
+    /// Runner side: asks the world to pause at the first tick at or after `t`, without waiting
+    /// (so a world about to start cannot run past `t` before the runner waits).
+    pub(crate) fn arm(&self, t: Duration) {
+        let s = self.lock();
+        let paused_before = s.paused_at.is_some_and(|p| p >= t);
+        if !paused_before {
+            self.wake_ns.fetch_min(ns(t), Ordering::AcqRel);
+        }
+    }
+
     /// Runner side: lets the world run freely.
     pub(crate) fn release(&self) {
         let mut s = self.lock();

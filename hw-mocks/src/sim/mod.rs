@@ -582,20 +582,29 @@ impl Simulation {
         self.handle.clone()
     }
 
-    /// Lets a world started [`SimBuilder::paused`] run.
+    /// Lets the world run: a world started [`SimBuilder::paused`], or held at the end of a
+    /// scenario.
     pub fn resume(&self) {
         self.shared.paused.store(false, Ordering::Release);
+        self.shared.gate.release();
     }
 
-    /// Runs `scenario` on this thread, acting through the simulated base and `operator`; returns
-    /// when its last step is done. The world pauses at each step's tick while the step acts, so
-    /// `operator` must not block on the host (answer conditions from the latest status it has).
+    /// Runs `scenario` on this thread, acting through the simulated base and `operator`.
+    ///
+    /// It starts at the current time (a paused world starts here), holds the world at each
+    /// step's tick while the step acts — so `operator` must not block on the host: answer
+    /// conditions from the latest status received — and returns with the world *held* at the
+    /// tick where the last step ended (or failed). Then [`Simulation::resume`] lets it run on,
+    /// another scenario continues from exactly there, and [`Simulation::shutdown`] stops it
+    /// there, so the same seed and script give the same captures to the last byte.
     pub fn run_scenario(
         &self,
         scenario: &Scenario,
         operator: &mut dyn Operator,
     ) -> Result<ScenarioReport, ScenarioError> {
-        self.resume();
+        let start = self.truth().snapshot().t;
+        self.shared.gate.arm(start);
+        self.shared.paused.store(false, Ordering::Release);
         crate::scenario::run(scenario, &self.handle, &self.truth(), operator)
     }
 
