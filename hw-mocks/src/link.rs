@@ -93,9 +93,12 @@ pub(crate) struct Link {
     stats: LinkStats,
     out: Vec<u8>,
     resampled: Vec<u8>,
-    /// Wait for the host in lockstep only while it keeps up.
-    pub(crate) host_keeping_up: bool,
-    misses: u32,
+    /// Whether the host reads what is written (lockstep waits for it only then).
+    reading: bool,
+    read_misses: u32,
+    /// Whether the host answers each Kobuki frame (lockstep waits for the answer only then).
+    pub(crate) answering: bool,
+    reply_misses: u32,
     stale_limit: usize,
 }
 
@@ -119,8 +122,10 @@ impl Link {
             stats: LinkStats::default(),
             out: Vec::with_capacity(512),
             resampled: Vec::with_capacity(1024),
-            host_keeping_up: true,
-            misses: 0,
+            reading: true,
+            read_misses: 0,
+            answering: true,
+            reply_misses: 0,
             stale_limit: 2048,
         }
     }
@@ -163,8 +168,10 @@ impl Link {
         let path = pty.link().display().to_string();
         self.pty = Some(pty);
         self.stats.plugs += 1;
-        self.host_keeping_up = true;
-        self.misses = 0;
+        self.reading = true;
+        self.read_misses = 0;
+        self.answering = true;
+        self.reply_misses = 0;
         let device = self.device;
         if let Some(c) = self.capture.as_mut() {
             c.with(|r| r.opened(now, device, &path));
@@ -285,15 +292,16 @@ impl Link {
     }
 
     /// Lockstep: waits until the host has read what was written (bounded). Returns false on
-    /// timeout. Only waits while the host keeps up; a host that stops reading is not waited for
-    /// until it reads again.
+    /// timeout. A host that misses three waits in a row is not waited for until it has read
+    /// everything again.
     pub(crate) fn wait_read(&mut self, timeout: Duration) -> bool {
         let Some(pty) = self.pty.as_ref() else {
             return true;
         };
-        if !self.host_keeping_up {
+        if !self.reading {
             if pty.unread() == 0 {
-                self.host_keeping_up = true;
+                self.reading = true;
+                self.read_misses = 0;
             }
             return false;
         }
@@ -308,12 +316,15 @@ impl Link {
             if n > 0 {
                 seen = true;
             } else if seen || start.elapsed() >= settle {
-                self.misses = 0;
+                self.read_misses = 0;
                 return true;
             }
             if start.elapsed() >= timeout {
                 self.stats.host_timeouts += 1;
-                self.miss();
+                self.read_misses += 1;
+                if self.read_misses >= 3 {
+                    self.reading = false;
+                }
                 return false;
             }
             if start.elapsed() < Duration::from_micros(50) {
@@ -324,22 +335,20 @@ impl Link {
         }
     }
 
-    /// Counts a lockstep wait that timed out; after three in a row the host is not waited for.
-    pub(crate) fn miss(&mut self) {
-        self.misses += 1;
-        if self.misses >= 3 {
-            self.host_keeping_up = false;
-        }
-    }
-
-    /// The host answered in time.
+    /// The host's answer came in time.
     pub(crate) fn answered(&mut self) {
-        self.misses = 0;
-        self.host_keeping_up = true;
+        self.reply_misses = 0;
+        self.answering = true;
     }
 
-    pub(crate) fn count_timeout(&mut self) {
+    /// A wait for an answer timed out; after three in a row the host is not waited for until
+    /// it answers again.
+    pub(crate) fn reply_missed(&mut self) {
         self.stats.host_timeouts += 1;
+        self.reply_misses += 1;
+        if self.reply_misses >= 3 {
+            self.answering = false;
+        }
     }
 
     pub(crate) fn flush_capture(&mut self) {

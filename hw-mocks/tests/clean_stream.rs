@@ -66,6 +66,7 @@ fn drive(format: ResultFormat, sign: AngleSign, outliers: bool, tag: &str) -> Ru
     };
     let dir = temp_dir(tag);
     let sim = Simulation::builder(grid)
+        .lockstep(patient())
         .start_pose(Pose::new(1.2, 1.0, 0.3))
         .stargazer(cfg.clone())
         .capture_dir(&dir)

@@ -1,5 +1,10 @@
 //! In fast mode the same seed and script give byte-identical captures (both devices, both
 //! directions, simulated-time stamps), with a responsive host; another seed does not.
+//!
+//! The script injects only faults after which a host can still answer every intact Kobuki frame
+//! in its own tick (garbage without start bytes, stalls, any StarGazer damage). A flipped or
+//! dropped Kobuki byte can make a host's framer hold the next frames back until it rejects the
+//! damaged candidate; its late answers then land on a tick that depends on real-time scheduling.
 
 mod common;
 
@@ -15,12 +20,12 @@ teleop 0.25 0.1 for 3s
 fault kobuki garbage 40
 drive-to 3.0 2.5 speed 0.3
 obstacle 7 5
-fault kobuki bitflip 3
 fault stargazer stall 0.5s
 teleop 0.2 -0.3 for 2s
 place 1.0 3.0 45
 fault stargazer bitflip 2
-fault kobuki drop 2 3
+fault stargazer drop 2 3
+fault kobuki stall 300ms
 wait 2s
 press B1
 wait 1s

@@ -64,6 +64,7 @@ fn run(faults: &[(DeviceId, Fault)], tag: &str) -> (SimReport, Replayed) {
     let grid = arena();
     let dir = temp_dir(tag);
     let sim = Simulation::builder(grid)
+        .lockstep(patient())
         .start_pose(Pose::new(1.1, 1.0, 0.2))
         .stargazer(landmarks(&grid))
         .capture_dir(&dir)

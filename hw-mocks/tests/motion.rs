@@ -4,6 +4,7 @@
 
 mod common;
 
+use apprentice_protocol::capture::{Decoded, Reader, Replayer};
 use apprentice_protocol::kobuki::{BaseControl, GyroHeading, Odometry};
 use common::*;
 use hw_mocks::{KobukiConfig, Pose, Simulation, rotate, wrap_angle};
@@ -48,6 +49,7 @@ fn square_ends_where_the_kinematics_say() {
     let (cmds, expected) = square();
     let n = cmds.len();
     let sim = Simulation::builder(arena())
+        .lockstep(patient())
         .start_pose(Pose::new(1.0, 1.0, 0.0))
         .kobuki(KobukiConfig {
             // Near the top, so the left encoder wraps on the first side.
@@ -113,8 +115,11 @@ fn square_ends_where_the_kinematics_say() {
 
 #[test]
 fn dead_time_delays_the_start_and_the_firmware_stops_a_second_after_the_last_command() {
+    let dir = temp_dir("timeout");
     let sim = Simulation::builder(arena())
+        .lockstep(patient())
         .start_pose(Pose::new(1.0, 2.0, 0.0))
+        .capture_dir(&dir)
         .paused()
         .start()
         .unwrap();
@@ -130,35 +135,45 @@ fn dead_time_delays_the_start_and_the_firmware_stops_a_second_after_the_last_com
         None,
     );
     run_until(&sim, Duration::from_secs(4));
-    let log = host.stop();
+    let _ = host.stop();
     let report = sim.shutdown().unwrap();
-    let enc = |k: usize| log.feedback[k].1.basic.unwrap().left_encoder;
-    let t = |k: usize| log.feedback[k].0;
-    // First motion: the first command went out after frame 0.
-    let first_motion = (1..log.feedback.len()).find(|&k| enc(k) != enc(0)).unwrap();
-    let dead = t(first_motion) - t(0);
-    assert!(
-        dead > Duration::from_millis(200) && dead <= Duration::from_millis(240),
-        "first motion {dead:?} after the first command"
-    );
-    // The last command went out after frame 49; the wheels keep turning for the firmware's
-    // 1 s timeout, then ramp down (0.3 m/s at 1 m/s² takes 0.3 s) and stay still.
-    let last_command = t(49);
-    let at = |dt: f64| {
-        (0..log.feedback.len())
-            .find(|&k| t(k) >= last_command + Duration::from_secs_f64(dt))
-            .unwrap()
-    };
-    assert_ne!(
-        enc(at(0.9)),
-        enc(at(0.95)),
-        "still driving 0.9 s after the last command"
-    );
-    assert_eq!(
-        enc(at(1.4)),
-        enc(at(2.5)),
-        "stopped 1.4 s after the last command"
-    );
     assert_eq!(report.kobuki.base.command_timeouts, 1);
     assert_eq!(report.kobuki.base.base_controls, 50);
+    // Judge by the capture's simulated-time stamps, whatever the host's scheduling was.
+    let mut rep = Replayer::new();
+    let mut frames: Vec<(Duration, u16)> = Vec::new();
+    let mut commands: Vec<Duration> = Vec::new();
+    let mut reader = Reader::new(std::fs::File::open(&report.captures[0]).unwrap()).unwrap();
+    while let Some(rec) = reader.next_record().unwrap() {
+        let t = rec.t;
+        for d in rep.replay(rec) {
+            match d {
+                Decoded::Feedback(fb) => frames.push((t, fb.basic.unwrap().left_encoder)),
+                Decoded::Command(_) => commands.push(t),
+                _ => {}
+            }
+        }
+    }
+    assert_eq!(commands.len(), 50);
+    let first_motion = frames.iter().find(|f| f.1 != frames[0].1).unwrap().0;
+    let dead = first_motion - commands[0];
+    // The first command takes effect 200 ms after it came; the frame after that shows motion.
+    assert_eq!(
+        dead,
+        Duration::from_millis(220),
+        "first motion {dead:?} after the first command"
+    );
+    let last = *commands.last().unwrap();
+    let enc_at = |dt: f64| {
+        frames
+            .iter()
+            .find(|f| f.0 >= last + Duration::from_secs_f64(dt))
+            .unwrap()
+            .1
+    };
+    // The wheels keep turning for the firmware's 1 s, then ramp down (0.3 m/s at 1 m/s²
+    // takes 0.3 s) and stay still.
+    assert_ne!(enc_at(0.96), enc_at(0.98), "still driving just before 1 s");
+    assert_ne!(enc_at(1.2), enc_at(1.22), "ramping down");
+    assert_eq!(enc_at(1.32), enc_at(2.5), "stopped once the ramp is done");
 }

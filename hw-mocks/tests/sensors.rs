@@ -19,6 +19,7 @@ fn bits(log: &HostLog, f: impl Fn(&Feedback) -> u8) -> Vec<(Duration, u8)> {
 #[test]
 fn driving_into_an_obstacle_cell_presses_the_bumper_and_stops_the_wheels() {
     let sim = Simulation::builder(arena())
+        .lockstep(patient())
         .start_pose(Pose::new(1.0, 1.25, 0.0))
         .obstacle(Cell::new(4, 2)) // x 2.0–2.5, y 1.0–1.5
         .paused()
@@ -85,6 +86,7 @@ fn driving_into_an_obstacle_cell_presses_the_bumper_and_stops_the_wheels() {
 #[test]
 fn buttons_inputs_cliff_and_wheel_drop_reach_the_host() {
     let sim = Simulation::builder(arena())
+        .lockstep(patient())
         .kobuki(KobukiConfig::default())
         .paused()
         .start()
@@ -163,10 +165,16 @@ fn buttons_inputs_cliff_and_wheel_drop_reach_the_host() {
 
 #[test]
 fn request_extra_controller_gain_and_sounds_are_answered() {
-    let sim = Simulation::builder(arena()).paused().start().unwrap();
+    let sim = Simulation::builder(arena())
+        .lockstep(patient())
+        .paused()
+        .start()
+        .unwrap();
     let path = sim.kobuki_path().to_string_lossy().to_string();
+    // Nobody reads the StarGazer here: the lockstep waits for that reader three times before it
+    // stops waiting, so allow for it.
     let mut port = serialport::new(&path, 115_200)
-        .timeout(Duration::from_millis(500))
+        .timeout(Duration::from_secs(5))
         .open_native()
         .unwrap();
     sim.resume();

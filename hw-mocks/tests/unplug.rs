@@ -42,6 +42,7 @@ fn unplug_and_replug_on_the_same_path() {
     let grid = arena();
     let dir = temp_dir("unplug");
     let sim = Simulation::builder(grid)
+        .lockstep(patient())
         .start_pose(Pose::new(1.0, 1.0, 0.0))
         .stargazer(landmarks(&grid))
         .capture_dir(&dir)
@@ -193,6 +194,7 @@ fn a_plain_reader_sees_eio_or_eof_and_the_path_reopens() {
 #[test]
 fn ports_open_exclusively_with_serialport_and_power_cycle_restarts_the_encoders() {
     let sim = Simulation::builder(arena())
+        .lockstep(patient())
         .kobuki(KobukiConfig {
             encoder_start: (0, 0),
             ..KobukiConfig::default()

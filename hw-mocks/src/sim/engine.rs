@@ -291,10 +291,8 @@ impl Engine {
                 sent_sentences = true;
             }
         }
-        if fast && sent_sentences && self.stargazer.is_plugged() {
-            if self.stargazer.unread() > 0 || self.stargazer.host_keeping_up {
-                self.stargazer.wait_read(self.lockstep.read_timeout);
-            }
+        if fast && sent_sentences {
+            self.stargazer.wait_read(self.lockstep.read_timeout);
         }
 
         // Kobuki: the feedback frame, then the host's answer.
@@ -303,10 +301,14 @@ impl Engine {
             let fb = self.world.base.feedback(now);
             match fb.to_frame() {
                 Ok(frame) => {
-                    let keeping_up = self.kobuki.host_keeping_up && self.kobuki.unread() == 0;
+                    let caught_up = self.kobuki.unread() == 0;
                     let intact = self.kobuki.send(now, frame.as_bytes(), LINK_BAUD);
                     if fast {
-                        self.await_reply(intact && keeping_up);
+                        let expect = intact && caught_up && self.kobuki.answering;
+                        if !self.await_reply(expect) {
+                            // No answer: at least let the host read, so it is not overrun.
+                            self.kobuki.wait_read(self.lockstep.read_timeout);
+                        }
                         waited = true;
                     }
                 }
@@ -326,8 +328,8 @@ impl Engine {
 
     /// Fast mode: waits for the host's Base Control after a frame: up to `reply_timeout` when
     /// an answer is expected, else for `idle_pace` (the frame was damaged or stalled, or the
-    /// host is not answering).
-    fn await_reply(&mut self, expect: bool) {
+    /// host is not answering). Returns whether it came.
+    fn await_reply(&mut self, expect: bool) -> bool {
         let timeout = if expect {
             self.lockstep.reply_timeout
         } else {
@@ -344,13 +346,13 @@ impl Engine {
             self.read_hosts(self.now);
             if self.base_control_seen {
                 self.kobuki.answered();
-                return;
+                return true;
             }
         }
         if expect {
-            self.kobuki.count_timeout();
-            self.kobuki.miss();
+            self.kobuki.reply_missed();
         }
+        false
     }
 
     /// Services the host's bytes for `d` of real time (fast mode: stamped with the tick time).

@@ -52,9 +52,11 @@ pub struct Lockstep {
 
 impl Default for Lockstep {
     fn default() -> Self {
+        // Generous enough for a loaded two-core machine (a host answers in well under 1 ms when
+        // it is scheduled); a host that stops answering costs three timeouts, then idle pace.
         Lockstep {
-            read_timeout: Duration::from_millis(20),
-            reply_timeout: Duration::from_millis(20),
+            read_timeout: Duration::from_millis(100),
+            reply_timeout: Duration::from_millis(100),
             idle_pace: Duration::from_millis(1),
         }
     }

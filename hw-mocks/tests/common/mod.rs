@@ -8,7 +8,9 @@ use apprentice_protocol::kobuki::{self, BaseControl, Command, Feedback, Feedback
 use apprentice_protocol::stargazer::{
     self, Event, Reply, ReplyDecoder, Request, Session, SessionConfig,
 };
-use hw_mocks::{Grid, Operator, Pose, SimClock, Simulation, StarGazerConfig, TruthReader};
+use hw_mocks::{
+    Grid, Lockstep, Operator, Pose, SimClock, Simulation, StarGazerConfig, TruthReader,
+};
 use serialport::TTYPort;
 use std::io::{Read, Write};
 use std::os::fd::AsRawFd;
@@ -297,6 +299,16 @@ impl Operator for TestOperator {
             "never" => Ok(false),
             other => Err(format!("unknown condition '{other}'")),
         }
+    }
+}
+
+/// Lockstep bounds for tests on a loaded machine: a host that is merely slow is waited for, so
+/// commands land on the tick they answer.
+pub fn patient() -> Lockstep {
+    Lockstep {
+        read_timeout: Duration::from_millis(500),
+        reply_timeout: Duration::from_millis(500),
+        ..Lockstep::default()
     }
 }
 
