@@ -392,4 +392,35 @@ mod tests {
         inj.unit(Duration::ZERO, &unit, 115_200, &mut out);
         assert_eq!(out.as_slice(), &unit[..]);
     }
+
+    proptest::proptest! {
+        /// Each fault does exactly what it says to the bytes, whatever the unit.
+        #[test]
+        fn damage_is_exact(
+            unit in proptest::collection::vec(proptest::prelude::any::<u8>(), 1..120),
+            garbage in 0u32..300,
+            bits in 1u32..20,
+            bytes in 1u32..200,
+            seed in proptest::prelude::any::<u64>(),
+        ) {
+            let mut inj = Injector::new(Rng::new(seed), 0xAA);
+            inj.add(Duration::ZERO, Fault::Garbage { bytes: garbage, any: false });
+            let mut out = Vec::new();
+            proptest::prop_assert_eq!(inj.unit(Duration::ZERO, &unit, 115_200, &mut out), Delivery::Intact);
+            proptest::prop_assert_eq!(out.len(), unit.len() + garbage as usize);
+            proptest::prop_assert!(!out[..garbage as usize].contains(&0xAA));
+            proptest::prop_assert_eq!(&out[garbage as usize..], &unit[..]);
+
+            inj.add(Duration::ZERO, Fault::BitFlip { frames: 1, bits });
+            out.clear();
+            inj.unit(Duration::ZERO, &unit, 115_200, &mut out);
+            let flipped: u32 = out.iter().zip(&unit).map(|(a, b)| (a ^ b).count_ones()).sum();
+            proptest::prop_assert_eq!(flipped as usize, (bits as usize).min(unit.len() * 8).min(64));
+
+            inj.add(Duration::ZERO, Fault::Drop { frames: 1, bytes });
+            out.clear();
+            inj.unit(Duration::ZERO, &unit, 115_200, &mut out);
+            proptest::prop_assert_eq!(out.len(), unit.len() - (bytes as usize).min(unit.len()));
+        }
+    }
 }

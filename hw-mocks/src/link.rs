@@ -49,11 +49,11 @@ impl CaptureSink {
     }
 
     fn with(&mut self, what: impl FnOnce(&mut Recorder<BufWriter<File>>) -> io::Result<()>) {
-        if let Some(r) = self.recorder.as_mut() {
-            if let Err(e) = what(r) {
-                self.error = Some(format!("capture {}: {e}", self.path.display()));
-                self.recorder = None;
-            }
+        if let Some(r) = self.recorder.as_mut()
+            && let Err(e) = what(r)
+        {
+            self.error = Some(format!("capture {}: {e}", self.path.display()));
+            self.recorder = None;
         }
     }
 
@@ -238,10 +238,8 @@ impl Link {
             pty.discard_unread();
             self.stats.bytes_lost += unread as u64;
         }
-        let written = match pty.write(bytes) {
-            Ok(n) => n,
-            Err(_) => 0,
-        };
+        // A write error (the host side hung up) loses the bytes like a full buffer does.
+        let written: usize = pty.write(bytes).unwrap_or_default();
         self.stats.bytes_out += written as u64;
         self.stats.bytes_lost += (bytes.len() - written) as u64;
         intact &= written == bytes.len();

@@ -196,16 +196,16 @@ fn slave_path(master: RawFd) -> io::Result<PathBuf> {
 
 /// Points `link` at `target` atomically (a temporary symlink renamed over it).
 fn publish(link: &Path, target: &Path) -> io::Result<()> {
-    if let Ok(meta) = std::fs::symlink_metadata(link) {
-        if !meta.file_type().is_symlink() {
-            return Err(io::Error::new(
-                io::ErrorKind::AlreadyExists,
-                format!(
-                    "{} exists and is not a symlink; refusing to replace it with a simulated device",
-                    link.display()
-                ),
-            ));
-        }
+    if let Ok(meta) = std::fs::symlink_metadata(link)
+        && !meta.file_type().is_symlink()
+    {
+        return Err(io::Error::new(
+            io::ErrorKind::AlreadyExists,
+            format!(
+                "{} exists and is not a symlink; refusing to replace it with a simulated device",
+                link.display()
+            ),
+        ));
     }
     let name = link
         .file_name()

@@ -139,4 +139,23 @@ mod tests {
         assert_eq!(got.len(), 1);
         assert_eq!(got[0] & 0xFE, 0xFE);
     }
+
+    proptest::proptest! {
+        /// Any bytes at any pair of rates: no panic, equal rates are the identity, and the
+        /// receiver never finds more bytes than its line has room for.
+        #[test]
+        fn resampling_is_bounded(
+            bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..60),
+            tx in 1_200u32..1_000_000,
+            rx in 1_200u32..1_000_000,
+        ) {
+            let mut out = Vec::new();
+            resample(&bytes, tx, rx, &mut out);
+            let room = (bytes.len() as f64 * 10.0 * f64::from(rx) / f64::from(tx) / 9.5).ceil() as usize + 1;
+            proptest::prop_assert!(out.len() <= room, "{} > {}", out.len(), room);
+            let mut same = Vec::new();
+            resample(&bytes, tx, tx, &mut same);
+            proptest::prop_assert_eq!(same, bytes);
+        }
+    }
 }

@@ -238,8 +238,7 @@ fn ports_open_exclusively_with_serialport_and_power_cycle_restarts_the_encoders(
     let before = log
         .feedback
         .iter()
-        .filter(|(t, _)| *t < reopened)
-        .last()
+        .rfind(|(t, _)| *t < reopened)
         .unwrap()
         .1
         .basic

@@ -117,11 +117,11 @@ impl ButtonPresses {
 
     /// The button bits at `now`.
     fn bits(&mut self, now: Duration, hold: Duration) -> u8 {
-        if let Some((_, until)) = self.held {
-            if now >= until {
-                self.held = None;
-                self.free_at = until + RELEASE_GAP;
-            }
+        if let Some((_, until)) = self.held
+            && now >= until
+        {
+            self.held = None;
+            self.free_at = until + RELEASE_GAP;
         }
         if self.held.is_none() && self.len > 0 && now >= self.free_at {
             let b = self.queue[self.head].take();
@@ -416,7 +416,11 @@ impl Base {
             left: cliff_adc(Cliff::LEFT, &mut self.rng),
         };
         // The gyro samples at ~125 Hz: two or three samples per 20 ms frame, alternating.
-        let n = if self.gyro_frame % 2 == 0 { 2 } else { 3 };
+        let n = if self.gyro_frame.is_multiple_of(2) {
+            2
+        } else {
+            3
+        };
         let z = self.omega.to_degrees() / RawGyro::DEG_PER_S_PER_DIGIT;
         let noise = self.cfg.raw_gyro_noise;
         let mut samples = [[0i16; 3]; 3];

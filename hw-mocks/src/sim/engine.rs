@@ -249,7 +249,7 @@ impl Engine {
             self.last_bumper = outcome.bumper;
         }
         self.publish();
-        if self.ticks % 5 == 0 {
+        if self.ticks.is_multiple_of(5) {
             lock(&self.shared.track).push(TrackPoint {
                 t: now,
                 pose: self.world.pose,
@@ -420,11 +420,11 @@ impl Engine {
             }
             self.world.base.handle(at, cmd);
         }
-        if let Some((t, sound)) = self.world.base.last_sound {
-            if self.last_sound != Some(t) {
-                self.last_sound = Some(t);
-                self.event(EventKind::Sound(sound));
-            }
+        if let Some((t, sound)) = self.world.base.last_sound
+            && self.last_sound != Some(t)
+        {
+            self.last_sound = Some(t);
+            self.event(EventKind::Sound(sound));
         }
         let baud = self.sensor.baud();
         let bytes = self.stargazer.receive(at, &mut inbox, baud);
@@ -507,11 +507,11 @@ impl Engine {
 
     fn replugs_due(&mut self) {
         for device in [DeviceId::Kobuki, DeviceId::StarGazer] {
-            if let Some((at, power_cycle)) = self.replug[device as usize] {
-                if self.now >= at {
-                    self.replug[device as usize] = None;
-                    self.plug(device, power_cycle);
-                }
+            if let Some((at, power_cycle)) = self.replug[device as usize]
+                && self.now >= at
+            {
+                self.replug[device as usize] = None;
+                self.plug(device, power_cycle);
             }
         }
     }
@@ -582,6 +582,8 @@ impl Engine {
     }
 
     fn finish(mut self, wall_time: Duration) -> SimReport {
+        // What a scenario did at the tick the world was held at takes effect there.
+        self.apply_actions();
         let now = self.now;
         let mut captures = Vec::new();
         for device in [DeviceId::Kobuki, DeviceId::StarGazer] {

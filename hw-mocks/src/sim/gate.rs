@@ -68,10 +68,10 @@ impl Gate {
     /// Returns the time it paused at, or `None` when the world has stopped.
     pub(crate) fn hold_at(&self, t: Duration) -> Option<Duration> {
         let mut s = self.lock();
-        if let Some(p) = s.paused_at {
-            if p >= t {
-                return Some(p);
-            }
+        if let Some(p) = s.paused_at
+            && p >= t
+        {
+            return Some(p);
         }
         self.wake_ns.store(ns(t), Ordering::Release);
         s.paused_at = None;

@@ -734,4 +734,37 @@ mod tests {
             assert_eq!(p.first.id, 48);
         }
     }
+
+    proptest::proptest! {
+        /// Whatever the host sends, whenever: no panic, and every sentence the decoder finds is
+        /// accounted for exactly once.
+        #[test]
+        fn any_host_bytes_are_counted_never_fatal(
+            chunks in proptest::collection::vec(
+                (proptest::collection::vec(proptest::prelude::any::<u8>(), 0..40), 0u64..80),
+                0..40,
+            ),
+            busy in 0.0f64..1.0,
+        ) {
+            let mut s = sensor(StarGazerConfig { busy_miss: busy, ..StarGazerConfig::default() });
+            let mut t = Duration::ZERO;
+            let mut out = Vec::new();
+            for (bytes, gap) in &chunks {
+                t += MS * (*gap as u32);
+                s.receive(t, bytes);
+                s.tick(t, seen, &mut out);
+                // Sentences with `~`…`` around arbitrary printable text too.
+                let mut framed = vec![b'~'];
+                framed.extend(bytes.iter().map(|b| b % 95 + 32));
+                framed.push(b'`');
+                s.receive(t + MS * 50, &framed);
+            }
+            let st = s.stats();
+            let decoded = s.host_stats().frames;
+            proptest::prop_assert_eq!(
+                st.commands + st.rejected + st.too_fast + st.missed_busy + st.ignored_flashing,
+                decoded
+            );
+        }
+    }
 }

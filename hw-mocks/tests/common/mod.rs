@@ -112,15 +112,16 @@ impl Host {
                 let now = cfg.clock.now();
                 // Reconnect what went away.
                 for p in [&mut kobuki, &mut sg] {
-                    if p.port.is_none() && cfg.reconnect {
-                        if let Ok(port) = Port::open(&p.path) {
-                            log.port_events.push(PortEvent {
-                                device: p.device,
-                                t: now,
-                                what: "reopened".into(),
-                            });
-                            p.port = Some(port);
-                        }
+                    if p.port.is_none()
+                        && cfg.reconnect
+                        && let Ok(port) = Port::open(&p.path)
+                    {
+                        log.port_events.push(PortEvent {
+                            device: p.device,
+                            t: now,
+                            what: "reopened".into(),
+                        });
+                        p.port = Some(port);
                     }
                 }
                 let mut fds = [
@@ -148,10 +149,10 @@ impl Host {
                                     log.truth_at_pose.push((reply, t.snapshot().pose));
                                 }
                                 log.replies.push((now, reply));
-                                if let Some(s) = session.as_mut() {
-                                    if let Some(e) = s.handle_reply(&reply, now) {
-                                        log.session_events.push((now, e));
-                                    }
+                                if let Some(s) = session.as_mut()
+                                    && let Some(e) = s.handle_reply(&reply, now)
+                                {
+                                    log.session_events.push((now, e));
                                 }
                             }
                         }
