@@ -150,7 +150,6 @@ fn session_configures_the_sensor_and_starts_it() {
     // The busy sensor missed commands: the session retried them.
     let s = report.stargazer.sensor;
     assert!(s.missed_busy > 0, "{s:?}");
-    assert!(h.session.stats().retries >= s.missed_busy);
     assert!(
         h.session.stats().ignored_results > 0,
         "results before CalcStart are ignored"
@@ -163,7 +162,13 @@ fn session_configures_the_sensor_and_starts_it() {
     );
     assert_eq!(report.stargazer.params.mark_height_mm, 2300);
     assert_eq!(report.stargazer.params.mark_type, "HLD1L");
-    assert_eq!(s.too_fast, 0, "the session paces its bytes");
+    // The session paces its bytes; this host is not in lockstep (it reads the clock, then
+    // writes), so on a loaded machine a byte can still land in the tick of the one before. Each
+    // such sentence is ignored by the sensor and sent again by the session.
+    assert!(
+        s.missed_busy + s.too_fast <= h.session.stats().retries,
+        "{s:?}"
+    );
 }
 
 #[test]

@@ -248,6 +248,12 @@ impl SimHandle {
         self.send(Action::Place(pose))
     }
 
+    /// [`SimHandle::place`] at `(x, y)` metres, heading `theta` radians: a person carries the
+    /// robot to another start.
+    pub fn place_robot(&self, x: f64, y: f64, theta: f64) -> Result<(), SimError> {
+        self.place(Pose::new(x, y, theta))
+    }
+
     /// Injects a fault into a device.
     pub fn fault(&self, device: DeviceId, fault: Fault) -> Result<(), SimError> {
         self.send(Action::Fault(device, fault))
@@ -565,6 +571,11 @@ impl Simulation {
             DeviceId::Kobuki => &self.kobuki_path,
             DeviceId::StarGazer => &self.stargazer_path,
         }
+    }
+
+    /// The directory holding the device paths.
+    pub fn device_dir(&self) -> &Path {
+        &self.device_dir
     }
 
     /// The simulation's clock.
