@@ -136,6 +136,8 @@ pub(crate) struct Shared {
     /// Actions sent and not yet applied (so a runner can tell when its actions took effect).
     pub(crate) pending_actions: AtomicU64,
     pub(crate) grid: Grid,
+    /// One scenario runner at a time (they share the gate).
+    pub(crate) runner: Mutex<()>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -475,6 +477,7 @@ impl SimBuilder {
             paused: AtomicBool::new(self.paused),
             pending_actions: AtomicU64::new(0),
             grid: self.grid,
+            runner: Mutex::new(()),
         });
         let (tx, rx) = channel();
         let kobuki_path = device_dir.join("kobuki");
@@ -615,6 +618,8 @@ impl Simulation {
         scenario: &Scenario,
         operator: &mut dyn Operator,
     ) -> Result<ScenarioReport, ScenarioError> {
+        // A second runner waits for the first: both would hold the same world.
+        let _one_at_a_time = lock(&self.shared.runner);
         let start = self.truth().snapshot().t;
         self.shared.gate.arm(start);
         self.shared.paused.store(false, Ordering::Release);
