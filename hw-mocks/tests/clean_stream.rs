@@ -43,6 +43,7 @@ fn replay(path: &Path, rep: &mut Replayer) -> (u64, u64) {
 }
 
 struct Run {
+    _dir: TempDir,
     log: HostLog,
     report: SimReport,
     cfg: StarGazerConfig,
@@ -69,7 +70,7 @@ fn drive(format: ResultFormat, sign: AngleSign, outliers: bool, tag: &str) -> Ru
         .lockstep(patient())
         .start_pose(Pose::new(1.2, 1.0, 0.3))
         .stargazer(cfg.clone())
-        .capture_dir(&dir)
+        .capture_dir(dir.path())
         .seed(11)
         .paused()
         .start()
@@ -85,7 +86,12 @@ fn drive(format: ResultFormat, sign: AngleSign, outliers: bool, tag: &str) -> Ru
     sim.run_scenario(&scenario, &mut op).unwrap();
     let log = host.stop();
     let report = sim.shutdown().unwrap();
-    Run { log, report, cfg }
+    Run {
+        _dir: dir,
+        log,
+        report,
+        cfg,
+    }
 }
 
 fn check_clean(run: &Run) {

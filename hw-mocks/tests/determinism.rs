@@ -31,15 +31,19 @@ press B1
 wait 1s
 ";
 
+fn device_dir() -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("hw-mocks-det-{}", std::process::id()))
+}
+
 fn run(seed: u64, tag: &str) -> (Vec<u8>, Vec<u8>, Duration) {
     let grid = arena();
     let dir = temp_dir(tag);
     let sim = Simulation::builder(grid)
         .start_pose(Pose::new(1.0, 1.0, 0.0))
         .stargazer(landmarks(&grid))
-        .capture_dir(&dir)
+        .capture_dir(dir.path())
         // The same device paths in every run: the capture records the path at each plug-in.
-        .device_dir(std::env::temp_dir().join(format!("hw-mocks-det-{}", std::process::id())))
+        .device_dir(device_dir())
         .seed(seed)
         // Generous bounds: on a loaded machine a slow answer must still be waited for.
         .lockstep(Lockstep {
@@ -94,4 +98,5 @@ fn same_seed_same_bytes_other_seed_other_bytes() {
     assert!(s1 == s2, "StarGazer captures differ");
     let (k3, s3, _) = run(4, "det-c");
     assert!(k3 != k1 && s3 != s1, "another seed gives other noise");
+    let _ = std::fs::remove_dir_all(device_dir());
 }

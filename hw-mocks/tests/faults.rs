@@ -67,7 +67,7 @@ fn run(faults: &[(DeviceId, Fault)], tag: &str) -> (SimReport, Replayed) {
         .lockstep(patient())
         .start_pose(Pose::new(1.1, 1.0, 0.2))
         .stargazer(landmarks(&grid))
-        .capture_dir(&dir)
+        .capture_dir(dir.path())
         .seed(5)
         .paused()
         .start()

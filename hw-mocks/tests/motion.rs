@@ -119,7 +119,7 @@ fn dead_time_delays_the_start_and_the_firmware_stops_a_second_after_the_last_com
     let sim = Simulation::builder(arena())
         .lockstep(patient())
         .start_pose(Pose::new(1.0, 2.0, 0.0))
-        .capture_dir(&dir)
+        .capture_dir(dir.path())
         .paused()
         .start()
         .unwrap();

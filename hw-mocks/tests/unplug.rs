@@ -45,7 +45,7 @@ fn unplug_and_replug_on_the_same_path() {
         .lockstep(patient())
         .start_pose(Pose::new(1.0, 1.0, 0.0))
         .stargazer(landmarks(&grid))
-        .capture_dir(&dir)
+        .capture_dir(dir.path())
         .paused()
         .start()
         .unwrap();
