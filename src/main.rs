@@ -6,7 +6,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser, Debug)]
-#[command(name = "apprentice", version, about = "Learns a route from one demonstration and drives it")]
+#[command(
+    name = "apprentice",
+    version,
+    about = "Learns a route from one demonstration and drives it"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
