@@ -2,7 +2,6 @@
 //! iterations and optimiser time, for both bases and both methods — as a table on stdout, and
 //! `fig5.svg` and `fig5.json` in the output directory. A progress bar goes to stderr.
 
-use super::exit;
 use super::learn::{bad, Bad};
 use apprentice_learn::basis::BasisKind;
 use apprentice_learn::fig5::{self, Fig5Options};
@@ -38,6 +37,9 @@ pub struct Args {
     /// Discount factor.
     #[arg(long, default_value_t = 0.9)]
     gamma: f64,
+    /// A quick look: grids 5×5 and 8×8, one learn each (overrides --sizes and --repeats).
+    #[arg(long)]
+    quick: bool,
     /// Directory for fig5.svg and fig5.json (created if missing).
     #[arg(long, default_value = ".")]
     out: PathBuf,
@@ -46,10 +48,7 @@ pub struct Args {
 pub fn run(args: Args) -> ExitCode {
     match bench(&args) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(Bad(m)) => {
-            eprintln!("apprentice bench: {m}");
-            ExitCode::from(exit::BAD_INPUT)
-        }
+        Err(b) => b.exit("bench"),
     }
 }
 
@@ -60,7 +59,8 @@ fn list<T>(flag: &str, s: &str, f: impl Fn(&str) -> Option<T>) -> Result<Vec<T>,
 }
 
 fn bench(args: &Args) -> Result<(), Bad> {
-    let sizes = list("--sizes", &args.sizes, |p| p.parse::<u32>().ok().filter(|n| (2..=200).contains(n)))?;
+    let sizes = if args.quick { "5,8" } else { args.sizes.as_str() };
+    let sizes = list("--sizes", sizes, |p| p.parse::<u32>().ok().filter(|n| (2..=200).contains(n)))?;
     let methods = list("--methods", &args.methods, Method::parse)?;
     let bases = list("--bases", &args.bases, |p| match p {
         "legendre" => Some(BasisKind::Legendre),
@@ -78,7 +78,7 @@ fn bench(args: &Args) -> Result<(), Bad> {
         sizes,
         methods,
         bases,
-        repeats: args.repeats.max(1),
+        repeats: if args.quick { 1 } else { args.repeats.max(1) },
         step: args.step,
         paper_order,
         gamma: args.gamma,

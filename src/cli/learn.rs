@@ -11,6 +11,7 @@ use apprentice_learn::clean::{clean_track, clean_untimed, CleanOptions};
 use apprentice_learn::demo::{read_csv, Sample};
 use apprentice_learn::grid::{Arena, Cell, Grid};
 use apprentice_learn::learn::{learn, LearnOptions, Method, OrderChoice, RewardChoice};
+use apprentice::config::{Basis as ConfigBasis, Config, Order as ConfigOrder};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -20,21 +21,22 @@ pub struct Args {
     /// Demonstration CSV (header with `x`, `y`, optional `t`, `theta`).
     #[arg(long)]
     demo: PathBuf,
-    /// Grid size, NXxNY (e.g. 10x10). May come from --config.
+    /// Grid size, NXxNY (e.g. 10x10). Default: `[grid]` of --config.
     #[arg(long)]
     grid: Option<String>,
-    /// Arena in metres, XMIN,YMIN,XMAX,YMAX. May come from --config.
+    /// Arena in metres, XMIN,YMIN,XMAX,YMAX. Default: `[arena]` of --config.
     #[arg(long, allow_hyphen_values = true)]
     arena: Option<String>,
-    /// TOML file with an `[arena]` table: xmin, ymin, xmax, ymax, nx, ny.
+    /// The daemon's configuration (apprentice.toml): `[arena]`, `[grid]` and `[learning]`
+    /// (gamma, basis, order, max_order) give what the flags leave out.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Basis of the reward surface: legendre or indicator.
-    #[arg(long, default_value = "legendre")]
-    basis: String,
-    /// Legendre order: auto (the lowest that reproduces, from 2) or a number.
-    #[arg(long, default_value = "auto")]
-    order: String,
+    /// Basis of the reward surface: legendre (default) or indicator.
+    #[arg(long)]
+    basis: Option<String>,
+    /// Legendre order: auto (default; the lowest that reproduces, from 2) or a number.
+    #[arg(long)]
+    order: Option<String>,
     /// Highest order `auto` tries (default: the larger grid side).
     #[arg(long)]
     max_order: Option<u32>,
@@ -44,9 +46,9 @@ pub struct Args {
     /// What the reward depends on: auto, position or directional.
     #[arg(long, default_value = "auto")]
     reward: String,
-    /// Discount factor in [0, 1).
-    #[arg(long, default_value_t = 0.9)]
-    gamma: f64,
+    /// Discount factor in [0, 1) (default 0.9).
+    #[arg(long, allow_hyphen_values = true)]
+    gamma: Option<f64>,
     /// Orders above the lowest reproducing one that `auto` may try for better behaviour off
     /// the route (0: always the lowest).
     #[arg(long, default_value_t = 3)]
@@ -65,11 +67,25 @@ pub struct Args {
     progress: bool,
 }
 
-/// A refusal with its message.
-pub(super) struct Bad(pub String);
+/// A refusal: its message and exit code.
+pub(super) struct Bad {
+    pub code: u8,
+    pub msg: String,
+}
 
+/// Bad input (exit 2).
 pub(super) fn bad(msg: impl Into<String>) -> Bad {
-    Bad(msg.into())
+    Bad {
+        code: exit::BAD_INPUT,
+        msg: msg.into(),
+    }
+}
+
+impl Bad {
+    pub(super) fn exit(self, command: &str) -> ExitCode {
+        eprintln!("apprentice {command}: {}", self.msg);
+        ExitCode::from(self.code)
+    }
 }
 
 /// `NXxNY`.
@@ -98,7 +114,9 @@ pub(super) fn parse_arena(s: &str) -> Result<Arena, Bad> {
         n[i] = p
             .trim()
             .parse::<f64>()
-            .map_err(|_| bad(format!("--arena `{s}`: `{p}` is not a number")))?;
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| bad(format!("--arena `{s}`: `{p}` is not a number")))?;
     }
     Ok(Arena {
         xmin: n[0],
@@ -121,82 +139,72 @@ pub(super) fn parse_cell(flag: &str, s: &str) -> Result<Cell, Bad> {
     Ok(Cell::new(n(a)?, n(b)?))
 }
 
-/// Grid and arena from the arguments, completed from a config file.
-fn grid_of(args: &Args) -> Result<Grid, Bad> {
-    let mut dims = args.grid.as_deref().map(parse_grid).transpose()?;
-    let mut arena = args.arena.as_deref().map(parse_arena).transpose()?;
-    if let Some(path) = &args.config
-        && (dims.is_none() || arena.is_none())
-    {
-        let (cd, ca) = from_config(path)?;
-        dims = dims.or(cd);
-        arena = arena.or(ca);
-    }
-    let (nx, ny) = dims.ok_or_else(|| bad("the grid is not given: use --grid NXxNY (or --config)"))?;
-    let arena = arena.ok_or_else(|| {
-        bad("the arena is not given: use --arena XMIN,YMIN,XMAX,YMAX (or --config)")
-    })?;
-    Grid::new(nx, ny, arena).map_err(|e| bad(e.to_string()))
+/// The configuration file, checked as the daemon checks it; a refused one exits 78
+/// (EX_CONFIG), as the daemon does, with the file, line and key named.
+pub(super) fn load_config(path: &Path) -> Result<Config, Bad> {
+    Config::load(path).map_err(|e| Bad {
+        code: exit::CONFIG,
+        msg: e.to_string(),
+    })
 }
 
-fn from_config(path: &Path) -> Result<(Option<(u32, u32)>, Option<Arena>), Bad> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| bad(format!("config {}: {e}", path.display())))?;
-    let doc: toml::Table = text
-        .parse()
-        .map_err(|e| bad(format!("config {}: {e}", path.display())))?;
-    let Some(t) = doc.get("arena").and_then(|v| v.as_table()) else {
-        return Ok((None, None));
+/// The grid of a configuration.
+pub(super) fn config_grid(c: &Config) -> Result<Grid, Bad> {
+    let a = &c.arena;
+    let arena = Arena {
+        xmin: a.xmin,
+        ymin: a.ymin,
+        xmax: a.xmax,
+        ymax: a.ymax,
     };
-    let num = |k: &str| -> Result<Option<f64>, Bad> {
-        match t.get(k) {
-            None => Ok(None),
-            Some(v) => v
-                .as_float()
-                .or_else(|| v.as_integer().map(|i| i as f64))
-                .map(Some)
-                .ok_or_else(|| bad(format!("config {}: [arena] {k} is not a number", path.display()))),
-        }
-    };
-    let int = |k: &str| -> Result<Option<u32>, Bad> {
-        match t.get(k) {
-            None => Ok(None),
-            Some(v) => v
-                .as_integer()
-                .and_then(|i| u32::try_from(i).ok())
-                .map(Some)
-                .ok_or_else(|| {
-                    bad(format!("config {}: [arena] {k} is not a whole number", path.display()))
-                }),
-        }
-    };
-    let dims = match (int("nx")?, int("ny")?) {
-        (Some(a), Some(b)) => Some((a, b)),
-        _ => None,
-    };
-    let arena = match (num("xmin")?, num("ymin")?, num("xmax")?, num("ymax")?) {
-        (Some(xmin), Some(ymin), Some(xmax), Some(ymax)) => Some(Arena {
-            xmin,
-            ymin,
-            xmax,
-            ymax,
-        }),
-        _ => None,
-    };
-    Ok((dims, arena))
+    Grid::new(c.grid.nx, c.grid.ny, arena).map_err(|e| bad(format!("configuration: {e}")))
 }
 
-fn options(args: &Args) -> Result<LearnOptions, Bad> {
-    let basis = match args.basis.as_str() {
-        "legendre" => BasisKind::Legendre,
-        "indicator" => BasisKind::Indicator,
-        other => return Err(bad(format!("--basis `{other}`: use legendre or indicator"))),
+/// Grid and arena from the flags, the rest from the configuration.
+fn grid_of(args: &Args, config: Option<&Config>) -> Result<Grid, Bad> {
+    let dims = args.grid.as_deref().map(parse_grid).transpose()?;
+    let arena = args.arena.as_deref().map(parse_arena).transpose()?;
+    let (nx, ny) = match (dims, config) {
+        (Some(d), _) => d,
+        (None, Some(c)) => (c.grid.nx, c.grid.ny),
+        (None, None) => return Err(bad("the grid is not given: use --grid NXxNY (or --config)")),
     };
-    let order = match args.order.as_str() {
-        "auto" => OrderChoice::Auto {
-            max: args.max_order,
+    let arena = match (arena, config) {
+        (Some(a), _) => a,
+        (None, Some(c)) => config_grid(c)?.arena(),
+        (None, None) => {
+            return Err(bad(
+                "the arena is not given: use --arena XMIN,YMIN,XMAX,YMAX (or --config)",
+            ));
+        }
+    };
+    let flag = if args.grid.is_some() || args.arena.is_some() {
+        "--grid/--arena"
+    } else {
+        "configuration"
+    };
+    Grid::new(nx, ny, arena).map_err(|e| bad(format!("{flag}: {e}")))
+}
+
+fn options(args: &Args, config: Option<&Config>) -> Result<LearnOptions, Bad> {
+    let learning = config.map(|c| c.learning);
+    let basis = match args.basis.as_deref() {
+        None => match learning.map(|l| l.basis) {
+            Some(ConfigBasis::Indicator) => BasisKind::Indicator,
+            _ => BasisKind::Legendre,
         },
-        n => OrderChoice::Fixed(
+        Some("legendre") => BasisKind::Legendre,
+        Some("indicator") => BasisKind::Indicator,
+        Some(other) => return Err(bad(format!("--basis `{other}`: use legendre or indicator"))),
+    };
+    let max = args.max_order.or(learning.map(|l| l.max_order));
+    let order = match args.order.as_deref() {
+        None => match learning.map(|l| l.order) {
+            Some(ConfigOrder::Fixed(n)) => OrderChoice::Fixed(n),
+            _ => OrderChoice::Auto { max },
+        },
+        Some("auto") => OrderChoice::Auto { max },
+        Some(n) => OrderChoice::Fixed(
             n.parse()
                 .map_err(|_| bad(format!("--order `{n}`: use auto or a whole number")))?,
         ),
@@ -213,12 +221,18 @@ fn options(args: &Args) -> Result<LearnOptions, Bad> {
             )));
         }
     };
+    let gamma = args.gamma.or(learning.map(|l| l.gamma)).unwrap_or(0.9);
+    if !(gamma.is_finite() && (0.0..1.0).contains(&gamma)) {
+        return Err(bad(format!(
+            "--gamma {gamma}: the discount must be at least 0 and less than 1"
+        )));
+    }
     Ok(LearnOptions {
         basis,
         order,
         method,
         reward,
-        gamma: args.gamma,
+        gamma,
         max_iterations: args.max_iterations,
         seed: args.seed,
         extra_orders: args.extra_orders,
@@ -227,18 +241,13 @@ fn options(args: &Args) -> Result<LearnOptions, Bad> {
 }
 
 pub fn run(args: Args) -> ExitCode {
-    match learn_cmd(&args) {
-        Ok(code) => code,
-        Err(Bad(m)) => {
-            eprintln!("apprentice learn: {m}");
-            ExitCode::from(exit::BAD_INPUT)
-        }
-    }
+    learn_cmd(&args).unwrap_or_else(|b| b.exit("learn"))
 }
 
 fn learn_cmd(args: &Args) -> Result<ExitCode, Bad> {
-    let grid = grid_of(args)?;
-    let opts = options(args)?;
+    let config = args.config.as_deref().map(load_config).transpose()?;
+    let grid = grid_of(args, config.as_ref())?;
+    let opts = options(args, config.as_ref())?;
     let samples = read_csv(&args.demo).map_err(|e| bad(e.to_string()))?;
     let cleaned = clean_samples(&grid, &samples, &args.demo)?;
     let progress = args.progress;

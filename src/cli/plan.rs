@@ -4,7 +4,7 @@
 //! a start outside the grid or blocked, 4 when the destination cannot be reached.
 
 use super::exit;
-use super::learn::{bad, parse_cell, Bad};
+use super::learn::{Bad, bad, config_grid, load_config, parse_cell};
 use apprentice_learn::grid::Cell;
 use apprentice_learn::model::Model;
 use apprentice_learn::planner::PlanError;
@@ -23,20 +23,44 @@ pub struct Args {
     /// A blocked cell COL,ROW (repeatable).
     #[arg(long = "block")]
     block: Vec<String>,
+    /// The daemon's configuration: the model is refused unless it was learned for the same
+    /// grid and arena (as the daemon refuses it).
+    #[arg(long)]
+    config: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> ExitCode {
     match plan(&args) {
         Ok(code) => code,
-        Err(Bad(m)) => {
-            eprintln!("apprentice plan: {m}");
-            ExitCode::from(exit::BAD_INPUT)
-        }
+        Err(b) => b.exit("plan"),
     }
 }
 
 fn plan(args: &Args) -> Result<ExitCode, Bad> {
     let model = Model::load(&args.model).map_err(|e| bad(e.to_string()))?;
+    if let Some(path) = &args.config {
+        let grid = config_grid(&load_config(path)?)?;
+        let a = grid.arena();
+        if model.grid.nx != grid.nx() || model.grid.ny != grid.ny() || model.arena != a {
+            return Err(bad(format!(
+                "{} was learned for a {}x{} grid over ({}, {})–({}, {}); {} has {}x{} over ({}, {})–({}, {})",
+                args.model.display(),
+                model.grid.nx,
+                model.grid.ny,
+                model.arena.xmin,
+                model.arena.ymin,
+                model.arena.xmax,
+                model.arena.ymax,
+                path.display(),
+                grid.nx(),
+                grid.ny(),
+                a.xmin,
+                a.ymin,
+                a.xmax,
+                a.ymax
+            )));
+        }
+    }
     let start = args
         .start
         .as_deref()

@@ -2,7 +2,6 @@
 //! policy as arrows, and the taught route beside the planned one (a detour when cells are
 //! blocked, or the route from another start).
 
-use super::exit;
 use super::learn::{bad, parse_cell, Bad};
 use apprentice_learn::grid::Cell;
 use apprentice_learn::model::{write_atomic, Model};
@@ -29,10 +28,7 @@ pub struct Args {
 pub fn run(args: Args) -> ExitCode {
     match plot(&args) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(Bad(m)) => {
-            eprintln!("apprentice plot: {m}");
-            ExitCode::from(exit::BAD_INPUT)
-        }
+        Err(b) => b.exit("plot"),
     }
 }
 
