@@ -331,7 +331,10 @@ fn a_route_no_position_reward_can_reproduce_exits_3_with_the_model_marked() {
     assert_eq!(code(&o), 3, "{}", stderr(&o));
     assert_eq!(json(&o)["reproduced"], false);
     let e = stderr(&o);
-    assert!(e.contains("beside") && e.contains("--reward directional"), "{e}");
+    assert!(
+        e.contains("beside") && e.contains("--reward directional"),
+        "{e}"
+    );
     let m = Model::load(&dir.path("model.json")).unwrap();
     assert!(!m.learned.reproduced);
 
@@ -356,7 +359,12 @@ fn a_fixed_order_too_low_is_not_reproduced() {
     let o = learn(&dir, &demo, &["--order", "1"]);
     assert_eq!(code(&o), 3, "{}", stderr(&o));
     assert_eq!(json(&o)["reproduced"], false);
-    assert!(!Model::load(&dir.path("model.json")).unwrap().learned.reproduced);
+    assert!(
+        !Model::load(&dir.path("model.json"))
+            .unwrap()
+            .learned
+            .reproduced
+    );
 }
 
 #[test]
@@ -381,11 +389,19 @@ fn plan_follows_the_route_detours_round_blocks_and_reports_unreachable() {
     assert_eq!(path.first(), Some(&(1, 1)));
     assert_eq!(path.last(), Some(&(6, 6)));
     for w in path.windows(2) {
-        assert_eq!(w[0].0.abs_diff(w[1].0) + w[0].1.abs_diff(w[1].1), 1, "{path:?}");
+        assert_eq!(
+            w[0].0.abs_diff(w[1].0) + w[0].1.abs_diff(w[1].1),
+            1,
+            "{path:?}"
+        );
     }
     // Most of the taught route is kept.
     let kept = route.iter().filter(|c| path.contains(c)).count();
-    assert!(kept >= route.len() - 2, "kept {kept} of {}: {path:?}", route.len());
+    assert!(
+        kept >= route.len() - 2,
+        "kept {kept} of {}: {path:?}",
+        route.len()
+    );
 
     // Another start joins the route.
     let o = run(&["plan", "--model", m, "--start", "0,7"]);
@@ -435,7 +451,10 @@ fn a_truncated_or_corrupt_model_is_refused() {
     // One coefficient changed: the checksum catches it.
     let i = text.find("\"coefficients\"").unwrap() + 16;
     let mut changed = text.clone().into_bytes();
-    let j = i + changed[i..].iter().position(|c| c.is_ascii_digit()).unwrap();
+    let j = i + changed[i..]
+        .iter()
+        .position(|c| c.is_ascii_digit())
+        .unwrap();
     changed[j] = if changed[j] == b'7' { b'8' } else { b'7' };
     std::fs::write(&bad, &changed).unwrap();
     let o = run(&["plan", "--model", b]);
@@ -444,9 +463,19 @@ fn a_truncated_or_corrupt_model_is_refused() {
 
     // Not a model at all, and a missing file.
     std::fs::write(&bad, "{\"hello\": 1}").unwrap();
-    let o = run(&["plot", "--model", b, "--out", dir.path("p").to_str().unwrap()]);
+    let o = run(&[
+        "plot",
+        "--model",
+        b,
+        "--out",
+        dir.path("p").to_str().unwrap(),
+    ]);
     assert_eq!(code(&o), 2);
-    assert!(stderr(&o).contains("not an apprentice model"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("not an apprentice model"),
+        "{}",
+        stderr(&o)
+    );
     let o = run(&["plan", "--model", dir.path("none.json").to_str().unwrap()]);
     assert_eq!(code(&o), 2);
     assert!(stderr(&o).contains("none.json"));
@@ -466,7 +495,11 @@ fn assert_well_formed(svg: &str) {
             continue;
         }
         if let Some(name) = tag.strip_prefix('/') {
-            assert_eq!(stack.pop().as_deref(), Some(name.trim()), "mismatched </{name}>");
+            assert_eq!(
+                stack.pop().as_deref(),
+                Some(name.trim()),
+                "mismatched </{name}>"
+            );
         } else if !tag.ends_with('/') {
             let name = tag.split_whitespace().next().unwrap().to_string();
             stack.push(name);

@@ -6,12 +6,12 @@
 //! does not (the model is still written, marked so), 2 on bad input.
 
 use super::exit;
-use apprentice_learn::basis::BasisKind;
-use apprentice_learn::clean::{clean_track, clean_untimed, CleanOptions};
-use apprentice_learn::demo::{read_csv, Sample};
-use apprentice_learn::grid::{Arena, Cell, Grid};
-use apprentice_learn::learn::{learn, LearnOptions, Method, OrderChoice, RewardChoice};
 use apprentice::config::{Basis as ConfigBasis, Config, Order as ConfigOrder};
+use apprentice_learn::basis::BasisKind;
+use apprentice_learn::clean::{CleanOptions, clean_track, clean_untimed};
+use apprentice_learn::demo::{Sample, read_csv};
+use apprentice_learn::grid::{Arena, Cell, Grid};
+use apprentice_learn::learn::{LearnOptions, Method, OrderChoice, RewardChoice, learn};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -132,9 +132,11 @@ pub(super) fn parse_cell(flag: &str, s: &str) -> Result<Cell, Bad> {
         .split_once(',')
         .ok_or_else(|| bad(format!("{flag} `{s}`: expected COL,ROW, e.g. 3,4")))?;
     let n = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .map_err(|_| bad(format!("{flag} `{s}`: `{v}` is not a cell index (0 or more)")))
+        v.trim().parse::<u32>().map_err(|_| {
+            bad(format!(
+                "{flag} `{s}`: `{v}` is not a cell index (0 or more)"
+            ))
+        })
     };
     Ok(Cell::new(n(a)?, n(b)?))
 }

@@ -134,12 +134,16 @@ impl Basis {
 
     /// `P_i(x̃_c)` for `i < dx` (Legendre; empty for the indicator basis).
     pub fn px(&self, col: usize) -> &[f64] {
-        self.px.get(col * self.dx..(col + 1) * self.dx).unwrap_or(&[])
+        self.px
+            .get(col * self.dx..(col + 1) * self.dx)
+            .unwrap_or(&[])
     }
 
     /// `P_j(ỹ_r)` for `j < dy` (Legendre; empty for the indicator basis).
     pub fn py(&self, row: usize) -> &[f64] {
-        self.py.get(row * self.dy..(row + 1) * self.dy).unwrap_or(&[])
+        self.py
+            .get(row * self.dy..(row + 1) * self.dy)
+            .unwrap_or(&[])
     }
 
     /// Columns of the grid it was built for.
@@ -272,6 +276,8 @@ mod tests {
     }
 
     #[test]
+    // Gaussian elimination reads best with row and column indices.
+    #[allow(clippy::needless_range_loop)]
     fn full_order_spans_every_grid_function() {
         // With n = nx = ny the n² sampled functions are a basis of R^(nx·ny): the Gram matrix
         // is non-singular. Checked by Gaussian elimination on a 4×4 grid.

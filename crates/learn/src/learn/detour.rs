@@ -25,8 +25,8 @@ pub struct Detour {
 pub fn detours(planner: &mut Planner, grid: &Grid, route: &Route) -> Vec<Detour> {
     let cells = route.cells();
     let mut out = Vec::new();
-    for k in 1..cells.len().saturating_sub(1) {
-        let b = cells[k];
+    let inner = cells.len().saturating_sub(1);
+    for (k, &b) in cells.iter().enumerate().take(inner).skip(1) {
         let best = best_single_detour(grid, route, k);
         let Ok(plan) = planner.replan(route.start(), &[b]) else {
             continue;

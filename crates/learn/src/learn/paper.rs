@@ -7,7 +7,7 @@
 //! 3. A random policy `π₁` (a random possible move in every cell, from a seeded generator)
 //!    starts the set; its value `V̂^{π₁}` is that of the path it drives from the same start —
 //!    to the destination, or round a cycle forever: the same horizon rule as the expert's.
-//! 4.–5. The LP: maximise `Σ_j p(V̂^E·α − V̂^{π_j}·α)` with `p(x) = x` for `x ≥ 0`, `2x`
+//! 4. and 5. The LP: maximise `Σ_j p(V̂^E·α − V̂^{π_j}·α)` with `p(x) = x` for `x ≥ 0`, `2x`
 //!    otherwise, `|α_i| ≤ 1`; as an LP with `z_j ≤ Δ_j·α`, `z_j ≤ 2Δ_j·α`, maximise `Σ z_j`.
 //! 6. The reward `R = Φα`.
 //! 7. Its optimal policy (the planner), whose value from the start joins the set.
@@ -81,7 +81,10 @@ pub(crate) fn learn(
                     return STAY;
                 }
                 let moves: Vec<u8> = (0..4u8).filter(|&a| nbr[s][a as usize] != NONE).collect();
-                moves.get(rng.below(moves.len() as u64) as usize).copied().unwrap_or(STAY)
+                moves
+                    .get(rng.below(moves.len() as u64) as usize)
+                    .copied()
+                    .unwrap_or(STAY)
             })
             .collect();
         let first = walker.features(&space, &nbr, &random, start, gamma, &mut acc);
@@ -90,7 +93,9 @@ pub(crate) fn learn(
         // simplex solver returns a vertex, an interior-point one the centre of the optimal
         // face. A tiny seeded tie-break on the objective makes the optimum a unique vertex,
         // as the paper's (and most) LP-IRL implementations get — see the module docs.
-        let tie: Vec<f64> = (0..d).map(|_| TIE_BREAK * (2.0 * rng.unit() - 1.0)).collect();
+        let tie: Vec<f64> = (0..d)
+            .map(|_| TIE_BREAK * (2.0 * rng.unit() - 1.0))
+            .collect();
         let mut alpha = vec![0.0; d];
         let mut found = false;
         for _ in 0..opts.max_iterations {

@@ -45,7 +45,13 @@ struct Layout {
     off_route: Vec<usize>,
 }
 
-fn layout(lp: &mut Lp, space: &RewardSpace, grid: &Grid, route: &Route, nbr: &[[u32; 4]]) -> Layout {
+fn layout(
+    lp: &mut Lp,
+    space: &RewardSpace,
+    grid: &Grid,
+    route: &Route,
+    nbr: &[[u32; 4]],
+) -> Layout {
     let d = space.dim();
     let n = grid.len();
     lp.vars(d, 0.0);
@@ -58,9 +64,9 @@ fn layout(lp: &mut Lp, space: &RewardSpace, grid: &Grid, route: &Route, nbr: &[[
             value_var[i] = w0 + step;
         }
     }
-    for s in 0..n {
-        if value_var[s] == usize::MAX {
-            value_var[s] = lp.var(0.0);
+    for (s, v) in value_var.iter_mut().enumerate() {
+        if *v == usize::MAX {
+            *v = lp.var(0.0);
             off_route.push(s);
         }
     }
@@ -69,8 +75,8 @@ fn layout(lp: &mut Lp, space: &RewardSpace, grid: &Grid, route: &Route, nbr: &[[
             RewardKind::Position => lp.var(0.0),
             RewardKind::Directional => {
                 let first = lp.num_vars();
-                for a in 0..4 {
-                    if nbr[s][a] != NONE {
+                for &to in &nbr[s] {
+                    if to != NONE {
                         lp.var(0.0);
                     }
                 }
@@ -96,6 +102,7 @@ fn reward_of_move(l: &Layout, space: &RewardSpace, nbr: &[[u32; 4]], s: usize, a
 }
 
 /// All rows; `margin` is the margin variable of the route rows.
+#[allow(clippy::too_many_arguments)] // one private helper of the reference LP
 fn common_rows(
     lp: &mut Lp,
     l: &Layout,
@@ -190,7 +197,12 @@ fn common_rows(
 }
 
 /// The program: `(lp, number of coefficients, margin variable)`.
-pub fn margin_program(space: &RewardSpace, grid: &Grid, route: &Route, gamma: f64) -> (Lp, usize, usize) {
+pub fn margin_program(
+    space: &RewardSpace,
+    grid: &Grid,
+    route: &Route,
+    gamma: f64,
+) -> (Lp, usize, usize) {
     let nbr = grid.neighbour_table();
     let mut lp = Lp::new();
     let l = layout(&mut lp, space, grid, route, &nbr);
@@ -212,7 +224,10 @@ pub fn max_margin(
     let (lp, d, t) = margin_program(space, grid, route, gamma);
     let sol = lp.solve()?;
     if sol.status != LpStatus::Optimal {
-        return Err(LpError::Solver(format!("margin program ended {:?}", sol.status)));
+        return Err(LpError::Solver(format!(
+            "margin program ended {:?}",
+            sol.status
+        )));
     }
     Ok(MaxMargin {
         coeffs: sol.x[..d].to_vec(),

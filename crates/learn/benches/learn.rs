@@ -1,0 +1,134 @@
+//! Learning and re-planning speed (the targets, release build):
+//! * learn, default method (exact, Legendre, order auto): a 10×10 route with one turn ≤ 1 ms
+//!   median, 30×30 ≤ 30 ms, 100×100 ≤ 2 s with peak memory ≤ 200 MB;
+//! * re-plan with one new blocked cell: ≤ 1 ms at 10×10, ≤ 20 ms at 100×100;
+//! * the paper's method on a route with many turns: Legendre ≥ 6× faster than the indicator
+//!   basis at 10×10, the gap growing with the number of states (5×5, 10×10, 15×15).
+//!
+//! The 100×100 learn takes tens of seconds per run; it runs only with
+//! `APPRENTICE_BENCH_LARGE=1`, first, and then also prints the process's peak memory
+//! (`VmHWM`), which at that point is that of the 100×100 learn alone.
+
+use apprentice_learn::basis::BasisKind;
+use apprentice_learn::grid::{Cell, Grid};
+use apprentice_learn::learn::{LearnOptions, Method, OrderChoice, learn};
+use apprentice_learn::model::Model;
+use apprentice_learn::route::Route;
+use apprentice_learn::synth;
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use std::ops::ControlFlow;
+use std::time::Duration;
+
+fn learn_model(g: &Grid, route: &Route, opts: &LearnOptions) -> Model {
+    learn(g, route, opts, &mut |_| ControlFlow::Continue(()))
+        .unwrap()
+        .model
+}
+
+fn l_route(n: u32) -> (Grid, Route) {
+    let g = Grid::unit(n, n).unwrap();
+    let r = Route::new(&g, synth::l_route(&g)).unwrap();
+    (g, r)
+}
+
+fn peak_memory_kb() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+fn learn_large(c: &mut Criterion) {
+    if std::env::var_os("APPRENTICE_BENCH_LARGE").is_none() {
+        return;
+    }
+    let (g, r) = l_route(100);
+    let opts = LearnOptions::default();
+    black_box(learn_model(&g, &r, &opts));
+    if let Some(kb) = peak_memory_kb() {
+        eprintln!(
+            "learn/exact/100x100: peak memory (VmHWM) {:.1} MB",
+            kb as f64 / 1024.0
+        );
+    }
+    let mut group = c.benchmark_group("learn/exact");
+    group.sample_size(10);
+    group.bench_function("100x100", |b| b.iter(|| learn_model(&g, &r, &opts)));
+    group.finish();
+}
+
+fn learn_exact(c: &mut Criterion) {
+    let mut group = c.benchmark_group("learn/exact");
+    group.sample_size(10);
+    let opts = LearnOptions::default();
+    for n in [10, 30] {
+        let (g, r) = l_route(n);
+        group.bench_function(format!("{n}x{n}"), |b| {
+            b.iter(|| learn_model(&g, &r, &opts))
+        });
+    }
+    group.finish();
+}
+
+/// Re-planning around one newly blocked route cell (a different one each time), from the
+/// learned reward, as the daemon does after a bump.
+fn replan(c: &mut Criterion) {
+    let mut group = c.benchmark_group("replan/one-blocked");
+    for n in [10, 100] {
+        let (g, r) = l_route(n);
+        // The reward's order changes how many sweeps value iteration needs, not what a sweep
+        // costs; at 100×100 a fixed low order keeps the set-up short.
+        let opts = if n > 30 {
+            LearnOptions {
+                order: OrderChoice::Fixed(3),
+                extra_orders: 0,
+                ..LearnOptions::default()
+            }
+        } else {
+            LearnOptions::default()
+        };
+        let model = learn_model(&g, &r, &opts);
+        let mut planner = model.planner().unwrap();
+        let inner: Vec<Cell> = r.cells()[1..r.len() - 1].to_vec();
+        let mut k = 0;
+        group.bench_function(format!("{n}x{n}"), |b| {
+            b.iter(|| {
+                k = (k + 1) % inner.len();
+                let plan = planner.replan(r.start(), &[inner[k]]).unwrap();
+                black_box(plan.reached_goal)
+            })
+        });
+    }
+    group.finish();
+}
+
+/// The paper's method on the staircase of its Fig. 5 (a turn every 2 cells), order 6.
+fn paper(c: &mut Criterion) {
+    let mut group = c.benchmark_group("learn/paper");
+    group.sample_size(10);
+    for n in [5u32, 10, 15] {
+        let g = Grid::unit(n, n).unwrap();
+        let r = Route::new(&g, synth::staircase(&g, 2)).unwrap();
+        for basis in [BasisKind::Legendre, BasisKind::Indicator] {
+            let opts = LearnOptions {
+                method: Method::Paper,
+                basis,
+                order: OrderChoice::Fixed(6.min(n)),
+                ..LearnOptions::default()
+            };
+            group.bench_with_input(
+                BenchmarkId::new(basis.name(), format!("{n}x{n}")),
+                &opts,
+                |b, o| b.iter(|| learn_model(&g, &r, o)),
+            );
+        }
+    }
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().warm_up_time(Duration::from_secs(1));
+    targets = learn_large, learn_exact, replan, paper
+}
+criterion_main!(benches);
