@@ -338,8 +338,9 @@ fn a_route_no_position_reward_can_reproduce_exits_3_with_the_model_marked() {
     let m = Model::load(&dir.path("model.json")).unwrap();
     assert!(!m.learned.reproduced);
 
-    // By default the reward also depends on the direction of travel, and then it can.
-    let o = learn(&dir, &demo, &[]);
+    // By default the reward also depends on the direction of travel, and then it can (the
+    // lowest order that does is enough here: off-route behaviour is pinned elsewhere).
+    let o = learn(&dir, &demo, &["--extra-orders", "0"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let j = json(&o);
     assert_eq!(j["reward"], "directional");

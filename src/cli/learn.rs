@@ -17,6 +17,10 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(clap::Args, Debug)]
+#[command(
+    after_help = "Exit status: 0 reproduced, 3 not reproduced (the model is still \
+written, marked so), 2 bad input, 78 a configuration that is refused."
+)]
 pub struct Args {
     /// Demonstration CSV (header with `x`, `y`, optional `t`, `theta`).
     #[arg(long)]

@@ -13,6 +13,10 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 #[derive(clap::Args, Debug)]
+#[command(
+    after_help = "Exit status: 0 the destination is reached, 4 it cannot be reached, \
+2 bad input (a start outside the grid or blocked, a refused model), 78 a refused configuration."
+)]
 pub struct Args {
     /// The model file written by `apprentice learn`.
     #[arg(long)]
