@@ -1,0 +1,789 @@
+//! The default learner: exact, by cutting planes.
+//!
+//! **What "exact" means.** A reward makes the demonstration the unique optimal route from its
+//! start iff at every route cell `s_t` every other move `a` (to `s'`) is worse:
+//! `R(s_t, a) + γ V*(s') < R(s_t, a_t) + γ V(s_{t+1})`, where `V(s_{t+1})` is the value of the
+//! rest of the route and `V*` the optimal value. `V*(s') = max_p F(p)·α` over the paths `p`
+//! from `s'` (see [`super::features`]), so each condition is a family of linear inequalities in
+//! the coefficients `α`, one per path. They are homogeneous in `α`: "some reward makes the
+//! route the unique optimum" is the same as "they hold with margin 1 for some `α`".
+//!
+//! **Phase 1, realisability.** Start with one path per condition — the quickest way from `s'`
+//! back onto the route and along it (the optimal path under the reward one hopes for) — and
+//! maximise the margin `t` of all rows over `|α| ≤ 1` (always feasible: `α = 0` gives `t = 0`).
+//! Then plan on the reward found: wherever the optimal path from some `s'` beats the route by
+//! more than the LP allowed, add that path and solve again. Each LP is a relaxation of the
+//! exact conditions, so `t* ≤ REALISABLE` *proves* the order cannot reproduce the route; when
+//! planning finds no better path, `t*` is the exact largest margin and the route the unique
+//! optimum — checked by the planner itself. It ends because there are finitely many policies;
+//! in practice after one to three LPs. Paths found at one order are kept for the next (bases of
+//! higher order contain those of lower order). The single LP over `α` and all values
+//! ([`super::value_lp`]) decides the same question; the tests hold the two against each other.
+//!
+//! **Phase 2, shaping.** Many rewards reproduce the route; the product needs one that also
+//! behaves off it. Every off-route cell has a join target ([`super::target`]): a step along a
+//! shortest way onto the route, joining as far along as possible. The shaping LP keeps all
+//! route rows hard and adds, per off-route cell `s` and move `a` that does not bring it closer,
+//! the soft row "the target beats `a` by 1, up to slack `ξ_s ≥ 0`", minimising
+//! `Σ w_s ξ_s + λ‖α‖₁`. The path from `a`'s cell starts as its target path; where planning
+//! shows a cell going astray its row also gets the path actually taken (a cut, now soft), and
+//! cells that never reach the destination weigh more. When `Σ ξ = 0` the target policy is
+//! optimal everywhere: the robot joins from anywhere by a shortest way, and the same shape (the
+//! route a ridge, falling away from it) makes a detour round a blocked route cell rejoin as
+//! early as it can. The route rows stay hard and the result is verified by planning.
+//!
+//! **Sparse programs.** The value of a target path is an LP variable `v_s` tied to its
+//! successor, `v_s = R(s, π(s)) + γ v_{π(s)}` (the target policy is a tree into the
+//! destination), so a route or shaping row valued by target paths has three entries, and the
+//! dense `R(s, ·) = ψ(s, ·)·α` appears once per cell instead of once per row.
+//!
+//! The coefficients are stored scaled to `|α| ≤ 1` (a positive scale changes no policy).
+
+use super::features::{path_features, Accumulator, Path, PathWalker, SparseVec};
+use super::target::JoinTargets;
+use super::{LearnError, Progress, Stage, Timer};
+use crate::basis::BasisKind;
+use crate::grid::{Grid, Move, NONE};
+use crate::lp::{Lp, LpError, LpStatus};
+use crate::planner::Planner;
+use crate::reward::{RewardKind, RewardSpace, RewardTable};
+use crate::route::Route;
+use std::collections::HashMap;
+use std::ops::ControlFlow;
+
+/// The smallest margin (in reward units, with `|α| ≤ 1`) that counts as reproducing.
+pub const REALISABLE: f64 = 1e-6;
+
+/// Largest number of LPs per order (a guard; usually 1–4).
+const MAX_ROUNDS: u32 = 40;
+
+/// Shaping LPs per order at most.
+const SHAPE_ROUNDS: u32 = 3;
+
+/// Off-route cells up to which all of them get shaping rows from the start; beyond, the cells
+/// near the route and a sparse lattice, then the cells that misbehave.
+const SHAPE_ALL_BELOW: usize = 400;
+
+/// Weight of `‖α‖₁`: keeps the coefficients from growing without need (their scale is fixed by
+/// the margin 1 on the route).
+const LAMBDA: f64 = 1e-3;
+
+/// The fraction of its margin a route row may lose to rounding before it is cut again.
+const VIOLATION: f64 = 1e-3;
+
+/// Shaping's box on `α`, in units of `1/t*` (the margin solution scaled to margin 1 fits ten
+/// times over). A box much larger than needed leaves the interior-point method badly
+/// conditioned.
+const SHAPE_BOX: f64 = 10.0;
+
+/// Extra weight on the shaping rows of a cell that never reaches the destination.
+const IMPROPER_WEIGHT: f64 = 10.0;
+
+const STAY: u8 = 4;
+
+/// The demonstration, prepared once for all orders.
+pub struct Problem<'a> {
+    pub grid: &'a Grid,
+    pub route: &'a Route,
+    pub gamma: f64,
+    pub nbr: Vec<[u32; 4]>,
+    pub targets: JoinTargets,
+    /// The target policy: the route's moves on the route, stay at the destination, the join
+    /// target off the route.
+    pub tree: Vec<u8>,
+    /// Cell index of each route step.
+    pub steps: Vec<usize>,
+    /// The move taken at each route step (one fewer than steps).
+    pub moves: Vec<Move>,
+    /// Cell indices ordered so that every cell comes after its target-policy successor.
+    order: Vec<usize>,
+    goal: usize,
+}
+
+impl<'a> Problem<'a> {
+    pub fn new(grid: &'a Grid, route: &'a Route, gamma: f64) -> Problem<'a> {
+        let nbr = grid.neighbour_table();
+        let targets = JoinTargets::new(grid, route, &nbr);
+        let steps: Vec<usize> = route
+            .cells()
+            .iter()
+            .map(|c| grid.index(*c).unwrap_or(0))
+            .collect();
+        let moves: Vec<Move> = route
+            .cells()
+            .windows(2)
+            .map(|w| w[0].move_to(w[1]).unwrap_or(Move::East))
+            .collect();
+        let mut tree = targets.target.clone();
+        for (t, &s) in steps.iter().enumerate() {
+            tree[s] = moves.get(t).map_or(STAY, |m| m.index() as u8);
+        }
+        let mut order: Vec<usize> = steps.iter().rev().copied().collect();
+        let mut off: Vec<usize> = (0..grid.len())
+            .filter(|&s| targets.dist[s] > 0 && targets.dist[s] != u32::MAX)
+            .collect();
+        off.sort_by_key(|&s| targets.dist[s]);
+        order.extend(off);
+        let goal = steps[steps.len() - 1];
+        Problem {
+            grid,
+            route,
+            gamma,
+            nbr,
+            targets,
+            tree,
+            steps,
+            moves,
+            order,
+            goal,
+        }
+    }
+
+    fn succ(&self, s: usize) -> Option<usize> {
+        let a = self.tree[s] as usize;
+        let t = *self.nbr[s].get(a)?;
+        (t != NONE).then_some(t as usize)
+    }
+
+    /// Values of the target policy under a reward, per cell index (0 where undefined).
+    fn tree_values(&self, table: &RewardTable) -> Vec<f64> {
+        let mut v = vec![0.0; self.grid.len()];
+        for &s in &self.order {
+            v[s] = match self.succ(s) {
+                _ if s == self.goal => table.stay[s] / (1.0 - self.gamma),
+                Some(t) => table.moves[4 * s + self.tree[s] as usize] + self.gamma * v[t],
+                None => 0.0,
+            };
+        }
+        v
+    }
+}
+
+/// "At cell `s`, move `best` (to `via`) beats move `alt` (to `target`) by 1":
+/// `R(s, alt) − R(s, best) + γ·X − γ·v(via) ≤ −1`, with `X` the value of a path from `target`:
+/// its target path `v(target)`, or a stored path's `F(p)·α`.
+#[derive(Clone, Copy, Debug)]
+struct Condition {
+    s: usize,
+    best: Move,
+    via: usize,
+    alt: Move,
+    target: usize,
+}
+
+/// What one order gave.
+#[derive(Clone, Debug)]
+pub struct OrderResult {
+    /// The order reproduces the route (`coeffs` drive it).
+    pub reproduces: bool,
+    /// Scaled to `|α| ≤ 1`.
+    pub coeffs: Vec<f64>,
+    /// The reward is shaped for off-route behaviour.
+    pub shaped: bool,
+    /// LPs solved at this order.
+    pub rounds: u32,
+}
+
+/// LP work, summed over a learn.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LpWork {
+    pub solves: u32,
+    pub iterations: u32,
+    pub nanos: u128,
+}
+
+/// Off-route behaviour of a solution, to pick the best shaping round.
+#[derive(Clone, Debug)]
+struct Behaviour {
+    /// Off-route cells that never reach the destination.
+    improper: Vec<usize>,
+    /// Off-route cells whose move does not bring them closer to the route, with that move.
+    astray: Vec<(usize, Move)>,
+}
+
+impl Behaviour {
+    fn key(&self) -> (usize, usize) {
+        (self.improper.len(), self.astray.len())
+    }
+
+    fn ideal(&self) -> bool {
+        self.key() == (0, 0)
+    }
+}
+
+/// Which program to build.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mode {
+    /// Maximise the margin `t` of the route rows, `|α| ≤ 1`. Always feasible (`α = 0, t = 0`),
+    /// bounded by the box: the solver never has to prove infeasibility, and the route is
+    /// realisable iff `t* > REALISABLE`.
+    Margin,
+    /// Route rows at margin 1 (feasible once a margin program found `t* > 0`: scale its `α`
+    /// by `1/t*`), soft rows with slack, least slack plus `λ‖α‖₁` over `|α| ≤ limit`.
+    Shape(f64),
+}
+
+/// What a solve gave.
+enum Solved {
+    Point { alpha: Vec<f64>, margin: f64 },
+    /// The solver gave up (shaping only).
+    Failed,
+}
+
+/// A row of a program: a condition and the path its alternative is valued by (`None`: the
+/// target path), soft for an off-route cell.
+struct Row {
+    cond: Condition,
+    path: Option<SparseVec>,
+    soft: bool,
+}
+
+pub(crate) struct Learner<'p, 'a> {
+    pub problem: &'p Problem<'a>,
+    pub planner: Planner,
+    pub work: LpWork,
+    pub timer: Timer,
+    walker: PathWalker,
+    /// Paths found to beat the route, per route condition, kept across orders.
+    route_paths: Vec<Vec<Path>>,
+    /// The same for shaping conditions, by `(cell, move)`.
+    soft_paths: HashMap<(usize, Move), Vec<Path>>,
+    /// The largest margin of the last order that reproduced (at `|α| ≤ 1`).
+    last_margin: f64,
+}
+
+impl<'p, 'a> Learner<'p, 'a> {
+    pub fn new(problem: &'p Problem<'a>, timer: Timer) -> Learner<'p, 'a> {
+        let n = problem.grid.len();
+        let table = RewardTable::from_cells(&vec![0.0; n]);
+        let planner = Planner::new(*problem.grid, table, problem.gamma, problem.route.goal());
+        Learner {
+            problem,
+            planner,
+            work: LpWork::default(),
+            timer,
+            walker: PathWalker::new(n),
+            route_paths: Vec::new(),
+            soft_paths: HashMap::new(),
+            last_margin: REALISABLE,
+        }
+    }
+
+    /// Learns at one order (one reward space). `known` says a basis contained in this one
+    /// already reproduced the route, so realisability needs no proof.
+    pub fn run(
+        &mut self,
+        space: &RewardSpace,
+        order: Option<u32>,
+        known: bool,
+        progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
+    ) -> Result<OrderResult, LearnError> {
+        let p = self.problem;
+        let d = space.dim();
+        let mut acc = Accumulator::new(d);
+        let conds = route_conditions(p);
+        if self.route_paths.len() != conds.len() {
+            self.route_paths = vec![Vec::new(); conds.len()];
+        }
+        let mut rows: Vec<Row> = Vec::new();
+        for (c, paths) in conds.iter().zip(&self.route_paths) {
+            rows.push(Row {
+                cond: *c,
+                path: None,
+                soft: false,
+            });
+            for path in paths {
+                rows.push(Row {
+                    cond: *c,
+                    path: Some(path_features(space, &p.nbr, path, p.gamma, &mut acc)),
+                    soft: false,
+                });
+            }
+        }
+        let mut rounds = 0;
+        let fail = |rounds, coeffs: Vec<f64>| OrderResult {
+            reproduces: false,
+            coeffs,
+            shaped: false,
+            rounds,
+        };
+
+        // Phase 1: realisability (skipped when a contained basis already reproduced).
+        let mut best: Option<(Vec<f64>, Behaviour)> = None;
+        if !known {
+            loop {
+                rounds += 1;
+                report(progress, Stage::Margin, order, rounds)?;
+                let Solved::Point { alpha, margin } =
+                    self.solve(space, &rows, &[], Mode::Margin)?
+                else {
+                    return Ok(fail(rounds, vec![0.0; d]));
+                };
+                if margin <= REALISABLE {
+                    // The relaxation already allows no margin: no reward of this basis makes
+                    // the route the unique optimum.
+                    return Ok(fail(rounds, scaled(&alpha)));
+                }
+                let table = space.table(&alpha);
+                let tree_v = p.tree_values(&table);
+                self.planner.set_rewards(table);
+                if self.cut_route(space, &conds, &tree_v, margin, &mut rows, &mut acc) == 0 {
+                    if !self.reproduces() {
+                        // LP and planner disagree only through rounding: do not hand out a
+                        // reward that does not drive the route.
+                        return Ok(fail(rounds, scaled(&alpha)));
+                    }
+                    best = Some((alpha, self.behaviour()));
+                    self.last_margin = margin;
+                    break;
+                }
+                if rounds >= MAX_ROUNDS {
+                    return Ok(fail(rounds, scaled(&alpha)));
+                }
+            }
+        }
+
+        // Phase 2: shaping. The box leaves room for the margin solution scaled to margin 1
+        // and more; a tight box keeps the program well conditioned.
+        let limit = SHAPE_BOX / self.last_margin.max(REALISABLE);
+        let mut weight = vec![1.0; p.grid.len()];
+        for s in initial_shape_cells(p) {
+            for c in soft_conditions(p, s, None) {
+                rows.push(Row {
+                    cond: c,
+                    path: None,
+                    soft: true,
+                });
+                for path in self.soft_paths.get(&(s, c.alt)).into_iter().flatten() {
+                    rows.push(Row {
+                        cond: c,
+                        path: Some(path_features(space, &p.nbr, path, p.gamma, &mut acc)),
+                        soft: true,
+                    });
+                }
+            }
+        }
+        let mut shape_rounds = 0;
+        let mut shaped = false;
+        while shape_rounds < SHAPE_ROUNDS
+            && rounds < MAX_ROUNDS
+            && best.as_ref().is_none_or(|b| !b.1.ideal())
+        {
+            rounds += 1;
+            report(progress, Stage::Shaping, order, rounds)?;
+            let Solved::Point { alpha, .. } = self.solve(space, &rows, &weight, Mode::Shape(limit))? else {
+                break;
+            };
+            let table = space.table(&alpha);
+            let tree_v = p.tree_values(&table);
+            self.planner.set_rewards(table);
+            if self.cut_route(space, &conds, &tree_v, 1.0, &mut rows, &mut acc) > 0 {
+                // Shaping found a way round a route row: cut it and shape again.
+                continue;
+            }
+            if !self.reproduces() {
+                break;
+            }
+            shape_rounds += 1;
+            let behaviour = self.behaviour();
+            let improved = best.as_ref().is_none_or(|b| behaviour.key() < b.1.key());
+            if improved {
+                best = Some((alpha, behaviour.clone()));
+                shaped = true;
+            }
+            if behaviour.ideal() || !improved {
+                break;
+            }
+            // Where a cell goes astray, its soft row for that move also gets the path the cell
+            // actually takes; cells that never arrive weigh more.
+            for &s in &behaviour.improper {
+                weight[s] *= IMPROPER_WEIGHT;
+            }
+            for &(s, m) in &behaviour.astray {
+                let Some(c) = soft_conditions(p, s, Some(m)).pop() else {
+                    continue;
+                };
+                let path = self.walker.walk(&p.nbr, self.planner.policy(), c.target);
+                let f = path_features(space, &p.nbr, &path, p.gamma, &mut acc);
+                let pool = self.soft_paths.entry((s, m)).or_default();
+                if !pool.contains(&path) {
+                    pool.push(path);
+                }
+                if !rows.iter().any(|r| r.soft && r.cond.s == s) {
+                    // A cell outside the initial set (large grids): its target row too.
+                    rows.push(Row {
+                        cond: c,
+                        path: None,
+                        soft: true,
+                    });
+                }
+                rows.push(Row {
+                    cond: c,
+                    path: Some(f),
+                    soft: true,
+                });
+            }
+        }
+        report(progress, Stage::Verifying, order, rounds)?;
+        let Some((alpha, _)) = best else {
+            return Ok(fail(rounds, vec![0.0; d]));
+        };
+        let coeffs = scaled(&alpha);
+        self.planner.set_rewards(space.table(&coeffs));
+        let reproduces = self.reproduces();
+        Ok(OrderResult {
+            reproduces,
+            coeffs,
+            shaped,
+            rounds,
+        })
+    }
+
+    /// The LP: hard rows `≤ −1`; soft rows `≤ −1 + ξ_s` with cost `weight[s]·ξ_s`;
+    /// `|α| ≤ 1/REALISABLE`; minimise the slack plus `λ‖α‖₁`. `None` when infeasible.
+    fn solve(
+        &mut self,
+        space: &RewardSpace,
+        rows: &[Row],
+        weight: &[f64],
+        mode: Mode,
+    ) -> Result<Solved, LearnError> {
+        let p = self.problem;
+        let d = space.dim();
+        let mut b = Builder::new(p, space, mode);
+        let mut xi_of: HashMap<usize, usize> = HashMap::new();
+        let mut terms: Vec<(usize, f64)> = Vec::new();
+        for row in rows {
+            if row.soft && mode == Mode::Margin {
+                continue;
+            }
+            let c = &row.cond;
+            terms.clear();
+            if space.kind() == RewardKind::Directional {
+                b.reward_terms(c.s, Some(c.alt), 1.0, &mut terms);
+                b.reward_terms(c.s, Some(c.best), -1.0, &mut terms);
+            }
+            match &row.path {
+                None => {
+                    let v = b.value(c.target);
+                    terms.push((v, p.gamma));
+                }
+                Some(f) => terms.extend(f.terms().map(|(k, v)| (k, p.gamma * v))),
+            }
+            let via = b.value(c.via);
+            terms.push((via, -p.gamma));
+            if row.soft {
+                let xi = *xi_of.entry(c.s).or_insert_with(|| {
+                    let v = b.lp.var(weight[c.s]);
+                    b.lp.bound(v, 0.0, f64::INFINITY);
+                    v
+                });
+                terms.push((xi, -1.0));
+            }
+            match b.margin {
+                Some(t) => {
+                    terms.push((t, 1.0));
+                    b.lp.le(terms.iter().copied(), 0.0);
+                }
+                None => b.lp.le(terms.iter().copied(), -1.0),
+            }
+        }
+        let margin_var = b.margin;
+        let lp = b.lp;
+        let t0 = self.timer.now();
+        let sol = lp.solve();
+        self.work.solves += 1;
+        self.work.nanos += self.timer.now().saturating_sub(t0).as_nanos();
+        let sol = match sol {
+            Ok(sol) => sol,
+            // Shaping is an improvement on a reward already found: a solver that gives up
+            // there costs only the improvement.
+            Err(_) if matches!(mode, Mode::Shape(_)) => return Ok(Solved::Failed),
+            Err(e) => return Err(LearnError::Solver(e)),
+        };
+        self.work.iterations += sol.iterations;
+        match sol.status {
+            LpStatus::Optimal => Ok(Solved::Point {
+                alpha: sol.x[..d].to_vec(),
+                margin: margin_var.map_or(1.0, |t| sol.x[t]),
+            }),
+            // Neither program can be infeasible or unbounded (see `Mode`); if the solver says
+            // so anyway, treat it as a failed solve.
+            LpStatus::Infeasible | LpStatus::Unbounded if matches!(mode, Mode::Shape(_)) => Ok(Solved::Failed),
+            other => Err(LearnError::Solver(LpError::Solver(format!(
+                "the margin program ended {other:?}"
+            )))),
+        }
+    }
+
+    /// Adds a row for every route condition the planner shows violated (the optimal path
+    /// from the alternative beats the route by more than the LP allowed), and keeps its path;
+    /// returns how many.
+    fn cut_route(
+        &mut self,
+        space: &RewardSpace,
+        conds: &[Condition],
+        tree_v: &[f64],
+        margin: f64,
+        rows: &mut Vec<Row>,
+        acc: &mut Accumulator,
+    ) -> usize {
+        let p = self.problem;
+        let table = self.planner.rewards();
+        let values = self.planner.values();
+        let mut violated = Vec::new();
+        for (i, c) in conds.iter().enumerate() {
+            let lhs = table.moves[4 * c.s + c.alt.index()] - table.moves[4 * c.s + c.best.index()]
+                + p.gamma * values[c.target]
+                - p.gamma * tree_v[c.via];
+            if lhs > -margin * (1.0 - VIOLATION) {
+                violated.push(i);
+            }
+        }
+        for &i in &violated {
+            let c = conds[i];
+            let path = self.walker.walk(&p.nbr, self.planner.policy(), c.target);
+            rows.push(Row {
+                cond: c,
+                path: Some(path_features(space, &p.nbr, &path, p.gamma, acc)),
+                soft: false,
+            });
+            if !self.route_paths[i].contains(&path) {
+                self.route_paths[i].push(path);
+            }
+        }
+        violated.len()
+    }
+
+    /// Whether the planner's current solution drives the route with a strict margin.
+    fn reproduces(&mut self) -> bool {
+        let p = self.problem;
+        let ok = match self.planner.route_from(p.route.start()) {
+            Some(plan) => plan.reached_goal && plan.path == p.route.cells(),
+            None => false,
+        };
+        ok && super::quality::route_margin(&self.planner, p.route) > 0.0
+    }
+
+    /// Off-route behaviour of the planner's current solution.
+    fn behaviour(&mut self) -> Behaviour {
+        let p = self.problem;
+        let mut reach = Vec::new();
+        self.planner.reaches_goal(&mut reach);
+        let pol = self.planner.policy();
+        let mut b = Behaviour {
+            improper: Vec::new(),
+            astray: Vec::new(),
+        };
+        for s in 0..p.grid.len() {
+            let d = p.targets.dist[s];
+            if d == 0 || d == u32::MAX {
+                continue;
+            }
+            if !reach[s] {
+                b.improper.push(s);
+            }
+            if let Some(m) = Move::from_index(pol[s] as usize) {
+                let t = p.nbr[s][m.index()];
+                if t == NONE || p.targets.dist[t as usize] >= d {
+                    b.astray.push((s, m));
+                }
+            }
+        }
+        b
+    }
+}
+
+/// Builds one program, creating value and reward variables as rows need them.
+struct Builder<'b, 'a> {
+    lp: Lp,
+    /// The margin variable (margin program).
+    margin: Option<usize>,
+    p: &'b Problem<'a>,
+    space: &'b RewardSpace,
+    /// Value variable per cell index (`usize::MAX`: none yet).
+    value: Vec<usize>,
+    chain: Vec<usize>,
+}
+
+impl<'b, 'a> Builder<'b, 'a> {
+    fn new(p: &'b Problem<'a>, space: &'b RewardSpace, mode: Mode) -> Builder<'b, 'a> {
+        let d = space.dim();
+        let mut lp = Lp::new();
+        lp.vars(d, 0.0);
+        let margin = match mode {
+            Mode::Margin => {
+                for k in 0..d {
+                    lp.bound(k, -1.0, 1.0);
+                }
+                let t = lp.var(-1.0);
+                // Bounded anyway by the box; the cap only keeps a route without any
+                // alternative move (a corridor) from making the program unbounded.
+                lp.le([(t, 1.0)], 1.0 / (1.0 - p.gamma));
+                Some(t)
+            }
+            Mode::Shape(limit) => {
+                let a0 = lp.vars(d, LAMBDA);
+                for k in 0..d {
+                    lp.bound(k, -limit, limit);
+                    lp.le([(k, 1.0), (a0 + k, -1.0)], 0.0);
+                    lp.le([(k, -1.0), (a0 + k, -1.0)], 0.0);
+                }
+                None
+            }
+        };
+        Builder {
+            lp,
+            margin,
+            p,
+            space,
+            value: vec![usize::MAX; p.grid.len()],
+            chain: Vec::new(),
+        }
+    }
+
+    /// The variable `v_s` of the target path's value from cell `s`, with the rows that tie it
+    /// to its successors (created on first use).
+    fn value(&mut self, s: usize) -> usize {
+        if self.value[s] != usize::MAX {
+            return self.value[s];
+        }
+        // Follow the tree to a cell that has a variable (or the destination), then create
+        // the chain backwards.
+        self.chain.clear();
+        let mut u = s;
+        loop {
+            self.chain.push(u);
+            if u == self.p.goal {
+                break;
+            }
+            match self.p.succ(u) {
+                Some(t) if self.value[t] == usize::MAX => u = t,
+                _ => break,
+            }
+        }
+        let mut terms = Vec::new();
+        let chain = std::mem::take(&mut self.chain);
+        for &c in chain.iter().rev() {
+            let v = self.lp.var(0.0);
+            self.value[c] = v;
+            terms.clear();
+            terms.push((v, 1.0));
+            if c == self.p.goal {
+                self.reward_terms(c, None, -1.0 / (1.0 - self.p.gamma), &mut terms);
+            } else if let Some(t) = self.p.succ(c) {
+                let m = Move::from_index(self.p.tree[c] as usize);
+                self.reward_terms(c, m, -1.0, &mut terms);
+                terms.push((self.value[t], -self.p.gamma));
+            }
+            self.lp.eq(terms.iter().copied(), 0.0);
+        }
+        self.chain = chain;
+        self.value[s]
+    }
+
+    /// Appends `w·R(s, a)` (`a = None`: staying) as terms.
+    fn reward_terms(&mut self, s: usize, a: Option<Move>, w: f64, out: &mut Vec<(usize, f64)>) {
+        let basis = self.space.basis();
+        let d0 = basis.dim();
+        let blocks: [Option<usize>; 2] = match (self.space.kind(), a) {
+            (RewardKind::Directional, Some(m)) => [Some(0), Some(1 + m.index())],
+            _ => [Some(0), None],
+        };
+        for b in blocks.into_iter().flatten() {
+            match basis.kind() {
+                BasisKind::Indicator => out.push((b * d0 + s, w)),
+                BasisKind::Legendre => basis.for_each(s, |k, v| out.push((b * d0 + k, w * v))),
+            }
+        }
+    }
+}
+
+/// Scales to `max |α| = 1`.
+fn scaled(alpha: &[f64]) -> Vec<f64> {
+    let top = alpha.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+    if top > 0.0 {
+        alpha.iter().map(|a| a / top).collect()
+    } else {
+        alpha.to_vec()
+    }
+}
+
+fn report(
+    progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
+    stage: Stage,
+    order: Option<u32>,
+    iteration: u32,
+) -> Result<(), LearnError> {
+    match progress(&Progress {
+        stage,
+        order,
+        iteration,
+    }) {
+        ControlFlow::Continue(()) => Ok(()),
+        ControlFlow::Break(()) => Err(LearnError::Cancelled),
+    }
+}
+
+/// The route conditions: at each route step, every other possible move.
+fn route_conditions(p: &Problem) -> Vec<Condition> {
+    let mut out = Vec::new();
+    for t in 0..p.steps.len() - 1 {
+        let s = p.steps[t];
+        for m in Move::ALL {
+            let target = p.nbr[s][m.index()];
+            if m != p.moves[t] && target != NONE {
+                out.push(Condition {
+                    s,
+                    best: p.moves[t],
+                    via: p.steps[t + 1],
+                    alt: m,
+                    target: target as usize,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The shaping conditions of off-route cell `s`: its target beats each move that does not
+/// bring it closer (`only`: just that move).
+fn soft_conditions(p: &Problem, s: usize, only: Option<Move>) -> Vec<Condition> {
+    let mut out = Vec::new();
+    let (Some(best), Some(via)) = (Move::from_index(p.tree[s] as usize), p.succ(s)) else {
+        return out;
+    };
+    for m in Move::ALL {
+        let t = p.nbr[s][m.index()];
+        if m == best || t == NONE || p.targets.dist[t as usize] < p.targets.dist[s] {
+            continue;
+        }
+        if only.is_some_and(|o| o != m) {
+            continue;
+        }
+        out.push(Condition {
+            s,
+            best,
+            via,
+            alt: m,
+            target: t as usize,
+        });
+    }
+    out
+}
+
+fn initial_shape_cells(p: &Problem) -> Vec<usize> {
+    let off = p.order.len() - p.steps.len();
+    p.order
+        .iter()
+        .copied()
+        .filter(|&s| p.targets.dist[s] > 0)
+        .filter(|&s| {
+            if off <= SHAPE_ALL_BELOW {
+                return true;
+            }
+            let c = p.grid.cell(s).unwrap_or(crate::grid::Cell::new(0, 0));
+            p.targets.dist[s] <= 2 || (c.col % 4 == 0 && c.row % 4 == 0)
+        })
+        .collect()
+}
