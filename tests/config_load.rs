@@ -37,7 +37,7 @@ fn the_example_loads_without_warnings() {
     assert_eq!(c.stargazer.landmarks.len(), 4);
     assert_eq!(c.stargazer.landmarks[2].id, 48);
     assert_eq!(c.learning.order, Order::Auto);
-    assert_eq!(c.learning.method, Method::Lp);
+    assert_eq!(c.learning.method, Method::Exact);
     assert!(c.warnings().is_empty(), "{:?}", c.warnings());
     // Apart from the example landmarks, the example shows the defaults.
     let mut d = Config::default();
@@ -367,24 +367,46 @@ fn duplicate_landmark_ids_name_both_entries() {
 }
 
 #[test]
-fn service_prefix_must_be_under_apprentice() {
-    for bad in [
-        "robot/",
-        "apprentice",
-        "apprentice//x/",
-        "apprentice/a b/",
-        "/apprentice/",
-    ] {
-        assert_refused(
-            &format!("[diagnostics]\nservice_prefix = {bad:?}\n"),
-            ProblemKind::InvalidValue,
-            "diagnostics.service_prefix",
-            Some(2),
-        );
-    }
-    let c =
-        Config::from_toml_str("[diagnostics]\nservice_prefix = \"apprentice/test-7/\"\n").unwrap();
-    assert_eq!(c.diagnostics.service_prefix, "apprentice/test-7/");
+fn ipc_settings_are_checked_by_key() {
+    assert_refused(
+        "[ipc]\nprefix = \"a/b\"\n",
+        ProblemKind::InvalidValue,
+        "ipc.prefix",
+        Some(2),
+    );
+    assert_refused(
+        "[ipc]\nroot = \"relative/dir\"\n",
+        ProblemKind::InvalidValue,
+        "ipc.root",
+        Some(2),
+    );
+    assert_refused(
+        "[ipc]\niceoryx2_config = \"/nonexistent/iceoryx2.toml\"\n",
+        ProblemKind::InvalidValue,
+        "ipc.iceoryx2_config",
+        Some(2),
+    );
+    assert_refused(
+        "[ipc]\nprefx = \"robot_\"\n",
+        ProblemKind::UnknownKey,
+        "ipc.prefx",
+        Some(2),
+    );
+    let c = Config::from_toml_str("[ipc]\nprefix = \"robot_a_\"\n").unwrap();
+    assert_eq!(c.ipc.prefix.as_deref(), Some("robot_a_"));
+}
+
+#[test]
+fn only_the_learning_methods_that_are_built_are_accepted() {
+    let c = Config::from_toml_str("[learning]\nmethod = \"paper\"\n").unwrap();
+    assert_eq!(c.learning.method, Method::Paper);
+    let e = assert_refused(
+        "[learning]\nmethod = \"maxent\"\n",
+        ProblemKind::InvalidValue,
+        "learning.method",
+        Some(2),
+    );
+    assert!(e.to_string().contains("exact"), "{e}");
 }
 
 #[test]
@@ -497,7 +519,9 @@ fn all_keys() -> Vec<String> {
     keys.retain(|k| k != "stargazer.landmarks");
     for k in [
         "buttons.mode_switch_input",
-        "diagnostics.iceoryx2_config",
+        "ipc.iceoryx2_config",
+        "ipc.prefix",
+        "ipc.root",
         "stargazer.landmarks.id",
         "stargazer.landmarks.x",
         "stargazer.landmarks.y",

@@ -28,13 +28,22 @@ use crate::control::{Grid, ModeSwitch, executor, teleop};
 use error::KeyIndex;
 
 impl Config {
-    /// Reads and validates the file. A relative `state.dir` is resolved against the file's
-    /// directory.
+    /// Reads and validates the file. A relative `state.dir` or `ipc.iceoryx2_config` is
+    /// resolved against the file's directory (as the clients resolve the same `[ipc]` table).
     pub fn load(path: &Path) -> Result<Config, ConfigError> {
         let text = std::fs::read_to_string(path).map_err(|e| ConfigError::io(path, &e))?;
-        let mut config = Self::from_toml_str(&text).map_err(|e| e.with_file(path))?;
+        let base = path.parent().unwrap_or(Path::new(""));
+        let mut config = Self::parse(&text, |c| {
+            // Before validation, which reads the iceoryx2 file.
+            if let Some(f) = &c.ipc.iceoryx2_config
+                && f.is_relative()
+                && !f.as_os_str().is_empty()
+            {
+                c.ipc.iceoryx2_config = Some(base.join(f));
+            }
+        })
+        .map_err(|e| e.with_file(path))?;
         if config.state.dir.is_relative() {
-            let base = path.parent().unwrap_or(Path::new(""));
             config.state.dir = base.join(&config.state.dir);
         }
         Ok(config)
@@ -42,6 +51,11 @@ impl Config {
 
     /// Parses and validates configuration text.
     pub fn from_toml_str(text: &str) -> Result<Config, ConfigError> {
+        Self::parse(text, |_| {})
+    }
+
+    /// Parses, lets `adjust` resolve paths, validates.
+    fn parse(text: &str, adjust: impl FnOnce(&mut Config)) -> Result<Config, ConfigError> {
         let doc = match toml::de::DeTable::parse(text) {
             Ok(doc) => doc,
             Err(e) => {
@@ -52,8 +66,9 @@ impl Config {
             }
         };
         let index = KeyIndex::new(text, doc.get_ref());
-        let config: Config = serde::Deserialize::deserialize(toml::de::Deserializer::from(doc))
+        let mut config: Config = serde::Deserialize::deserialize(toml::de::Deserializer::from(doc))
             .map_err(|e| ConfigError::new(vec![problem_from_toml(&e, &index)]))?;
+        adjust(&mut config);
         let problems = validate::validate(&config, &index);
         if problems.is_empty() {
             Ok(config)

@@ -23,6 +23,8 @@ pub struct Config {
     pub safety: SafetyConfig,
     pub state: StateConfig,
     pub diagnostics: DiagnosticsConfig,
+    /// `[ipc]`: which iceoryx2 domain the services live in (the clients read the same table).
+    pub ipc: crate::diag::IpcSettings,
     pub logging: LoggingConfig,
 }
 
@@ -189,15 +191,15 @@ pub enum Basis {
     Indicator,
 }
 
-/// The learning method.
+/// The learning method: the ones the learner (`apprentice-learn`) implements.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Method {
-    /// Linear-programming IRL from sampled trajectories (Ng & Russell 2000, §5; the paper's).
-    #[serde(rename = "lp")]
-    Lp,
-    /// Maximum-entropy IRL (Ziebart et al. 2008).
-    #[serde(rename = "maxent")]
-    MaxEnt,
+    /// Exact LP inverse RL: the lowest Legendre order whose reward makes the demonstrated route
+    /// the unique optimum, then shaped so the robot joins the route from anywhere (the default).
+    Exact,
+    /// The paper's iterative LP inverse RL (Ng & Russell 2000, §5, as the paper uses it).
+    Paper,
 }
 
 /// The Legendre order: `"auto"` (increase from 2 until the demonstration is reproduced) or a
@@ -269,7 +271,7 @@ impl Default for LearningConfig {
             basis: Basis::Legendre,
             order: Order::Auto,
             max_order: 8,
-            method: Method::Lp,
+            method: Method::Exact,
             max_iterations: 200,
         }
     }
@@ -405,25 +407,17 @@ impl Default for StateConfig {
     }
 }
 
-/// `[diagnostics]`: the iceoryx2 services.
+/// `[diagnostics]`: the status publication. (Where the services live is `[ipc]`.)
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DiagnosticsConfig {
-    /// Prefix of every service name; starts with `apprentice/` and ends with `/`.
-    pub service_prefix: String,
     pub status_rate_hz: f64,
-    /// An iceoryx2 configuration file to use instead of iceoryx2's own search (which looks in
-    /// the working directory — `/` under systemd).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub iceoryx2_config: Option<PathBuf>,
 }
 
 impl Default for DiagnosticsConfig {
     fn default() -> Self {
         Self {
-            service_prefix: "apprentice/".to_owned(),
             status_rate_hz: 20.0,
-            iceoryx2_config: None,
         }
     }
 }

@@ -599,13 +599,6 @@ fn rest(c: &Config, k: &mut Checker<'_>) {
         );
     }
     let d = &c.diagnostics;
-    if let Err(why) = check_prefix(&d.service_prefix) {
-        k.fail(
-            "diagnostics.service_prefix",
-            ProblemKind::InvalidValue,
-            format!("{:?} {why}", d.service_prefix),
-        );
-    }
     k.range(
         "diagnostics.status_rate_hz",
         d.status_rate_hz,
@@ -613,16 +606,7 @@ fn rest(c: &Config, k: &mut Checker<'_>) {
         B::I(50.0),
         "Hz",
     );
-    if d.iceoryx2_config
-        .as_ref()
-        .is_some_and(|p| p.as_os_str().is_empty())
-    {
-        k.fail(
-            "diagnostics.iceoryx2_config",
-            ProblemKind::InvalidValue,
-            "must not be empty (leave it out for iceoryx2's own search)".into(),
-        );
-    }
+    ipc(c, k);
     if let Err(e) = tracing_subscriber::EnvFilter::builder().parse(&c.logging.level) {
         k.fail(
             "logging.level",
@@ -632,25 +616,43 @@ fn rest(c: &Config, k: &mut Checker<'_>) {
     }
 }
 
-/// The iceoryx2 service prefix: `apprentice/`, then path segments of `[A-Za-z0-9_-]`, ending in `/`.
-fn check_prefix(p: &str) -> Result<(), &'static str> {
-    if !p.starts_with("apprentice/") {
-        return Err("must start with \"apprentice/\"");
+/// `[ipc]`: each setting checked on its own, so the problem is named by its key.
+fn ipc(c: &Config, k: &mut Checker<'_>) {
+    use crate::diag::IpcSettings;
+    let i = &c.ipc;
+    let checks = [
+        (
+            "ipc.prefix",
+            IpcSettings {
+                prefix: i.prefix.clone(),
+                ..IpcSettings::default()
+            },
+        ),
+        (
+            "ipc.root",
+            IpcSettings {
+                root: i.root.clone(),
+                ..IpcSettings::default()
+            },
+        ),
+        (
+            "ipc.iceoryx2_config",
+            IpcSettings {
+                iceoryx2_config: i.iceoryx2_config.clone(),
+                ..IpcSettings::default()
+            },
+        ),
+    ];
+    for (key, one) in checks {
+        if let Err(e) = one.to_iceoryx2() {
+            k.fail(key, ProblemKind::InvalidValue, e.to_string());
+        }
     }
-    if !p.ends_with('/') {
-        return Err("must end with \"/\"");
-    }
-    if p.contains("//") {
-        return Err("must not contain an empty segment (\"//\")");
-    }
-    if !p
-        .chars()
-        .all(|ch| ch.is_ascii_alphanumeric() || matches!(ch, '_' | '-' | '/'))
+    // Prefix and root together must leave room for iceoryx2's socket names.
+    if i.prefix.is_some()
+        && i.root.is_some()
+        && let Err(e) = i.to_iceoryx2()
     {
-        return Err("may contain only letters, digits, '_', '-' and '/'");
+        k.inconsistent("ipc.root", e.to_string());
     }
-    if p.len() > 200 {
-        return Err("is too long (at most 200 characters, leaving room for the service names)");
-    }
-    Ok(())
 }

@@ -30,13 +30,13 @@ const SOCKET_NAME: usize = 39 + ".event".len();
 #[serde(deny_unknown_fields)]
 pub struct IpcSettings {
     /// An iceoryx2 configuration file (`config/iceoryx2.toml` is the documented example).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub iceoryx2_config: Option<PathBuf>,
     /// Overrides `global.prefix`: the domain name. Letters, digits, `-`, `_`, `.`.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prefix: Option<String>,
     /// Overrides `global.root-path`: where iceoryx2 keeps its node and service files.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub root: Option<PathBuf>,
 }
 
