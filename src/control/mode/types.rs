@@ -266,6 +266,9 @@ impl fmt::Display for PlanFailure {
 pub enum LearnFailure {
     /// The demonstration is too short to learn from.
     TooShort,
+    /// The recorded track cannot be turned into a route (it jumps, leaves the arena, has a gap
+    /// too long to bridge); the published event says where.
+    Unusable,
     /// The learned policy does not reproduce the demonstration.
     NotReproduced,
     /// The optimiser failed.
@@ -278,6 +281,7 @@ impl LearnFailure {
     pub const fn code(self) -> &'static str {
         match self {
             LearnFailure::TooShort => "too_short",
+            LearnFailure::Unusable => "unusable",
             LearnFailure::NotReproduced => "not_reproduced",
             LearnFailure::Solver => "solver",
             LearnFailure::Io => "io",
@@ -289,6 +293,7 @@ impl fmt::Display for LearnFailure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             LearnFailure::TooShort => "the demonstration is too short",
+            LearnFailure::Unusable => "the recorded track cannot be turned into a route",
             LearnFailure::NotReproduced => {
                 "the learned policy does not reproduce the demonstration"
             }
