@@ -1,0 +1,159 @@
+//! What the daemon's threads send each other. Everything the control thread sends or receives
+//! on its hot path is `Copy` or a moved buffer, over bounded `sync_channel`s with `try_send`:
+//! no allocation, no blocking. The other threads may send owned data (text, plans).
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use crate::control::mode::{
+    Command, Device, LearnFailure, ModelLoadFailure, ModelSource, Notice, PlanFailure, Reply,
+};
+use crate::control::{Cell, mode::Sound};
+use crate::diag;
+
+/// ipc → control.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ToControl {
+    /// A validated control request; `id` comes back with its [`Reply`].
+    Command { id: u32, command: Command },
+    /// An operator velocity (m/s, rad/s), already checked finite.
+    Teleop { v: f64, omega: f64 },
+}
+
+/// What a loaded or learned model is, for the status.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModelInfo {
+    pub basis: diag::Basis,
+    pub order: u8,
+    pub reproduced: bool,
+    pub demo_cells: u32,
+    pub destination: Cell,
+}
+
+/// learner, planner, recorder → control.
+#[derive(Debug)]
+pub enum WorkerReply {
+    LearningFinished(Result<ModelInfo, LearnFailure>),
+    ModelLoaded(Result<ModelInfo, ModelLoadFailure>),
+    /// The answer to [`PlannerMsg::Plan`]: the path buffer comes back filled (or empty).
+    Planned {
+        id: u32,
+        path: Vec<Cell>,
+        result: Result<(), PlanFailure>,
+    },
+}
+
+/// One recorded pose of a demonstration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Seconds since the recording started.
+    pub t: f64,
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+    /// The localiser's quality, 0..1.
+    pub quality: f64,
+}
+
+/// control → recorder.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RecorderMsg {
+    Start,
+    Sample(Sample),
+    /// Close the recording; with `learn`, hand it to the learner.
+    Stop {
+        learn: bool,
+    },
+    Shutdown,
+}
+
+/// recorder, ipc, control → learner.
+#[derive(Debug)]
+pub enum LearnerMsg {
+    /// Learn this finished demonstration file.
+    Learn { demo: PathBuf },
+    /// The file of a `ctl load` request, kept until the mode machine accepts it.
+    StashLoad { path: PathBuf },
+    /// Load the stashed file (the machine accepted the request).
+    LoadStashed,
+    /// Load this file at start (the last good model).
+    LoadAtStart { path: PathBuf },
+    Shutdown,
+}
+
+/// A model ready to plan with, as the learner hands it to the planner.
+pub struct LoadedModel {
+    pub model: crate::learn::model::Model,
+    pub planner: crate::learn::planner::Planner,
+    pub info: ModelInfo,
+}
+
+impl std::fmt::Debug for LoadedModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LoadedModel")
+            .field("info", &self.info)
+            .finish()
+    }
+}
+
+/// control, learner → planner.
+#[derive(Debug)]
+pub enum PlannerMsg {
+    /// A model waiting to be adopted (the machine decides when).
+    Model {
+        source: ModelSource,
+        model: Box<LoadedModel>,
+    },
+    Adopt(ModelSource),
+    Block(Cell),
+    Unblock(Cell),
+    /// Plan from `start` around the blocked cells into `path` (cleared first; its capacity is
+    /// the grid's cell count, so filling it never allocates) and send it back.
+    Plan {
+        id: u32,
+        start: Cell,
+        path: Vec<Cell>,
+    },
+    Shutdown,
+}
+
+/// Something the control thread reports; the ipc thread turns it into text, logs it and
+/// publishes it (the control thread never formats or logs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ControlEvent {
+    Notice(Notice),
+    /// A button or the mode switch gave a command; refused ones are worth telling.
+    Input(Reply),
+    SerialOpened(Device),
+    SerialLost(Device, std::io::ErrorKind),
+    /// Opening failed; the next attempt is in `retry_in`. Only the first of a run is sent.
+    SerialOpenFailed {
+        device: Device,
+        kind: std::io::ErrorKind,
+        retry_in: Duration,
+    },
+    StarGazerRunning,
+    /// A StarGazer command got no acknowledgement; the session starts over.
+    StarGazerNoAck,
+    /// A plan was asked for (`replan`: after a bump or a block).
+    PlanRequested { start: Cell, replan: bool },
+    /// The plan could not be handed to the executor.
+    PathRefused,
+    /// Demonstration samples were lost because the recorder fell behind.
+    SamplesDropped(u64),
+    Sound(Sound),
+    ShuttingDown,
+}
+
+/// everyone → ipc.
+#[derive(Debug)]
+pub enum ToIpc {
+    Reply { id: u32, reply: Reply },
+    Event(ControlEvent),
+    Text {
+        kind: diag::EventKind,
+        text: String,
+    },
+    Plan(diag::Plan),
+    Progress(diag::LearnProgress),
+}
