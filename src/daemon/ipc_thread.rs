@@ -11,11 +11,11 @@ use std::time::{Duration, Instant};
 
 use super::clock::SharedClock;
 use super::controller::StatusSlot;
+use super::convert;
 use super::events::{Level, accepted, describe};
 use super::health::Health;
 use super::messages::{ControlEvent, LearnerMsg, ToControl, ToIpc};
 use super::stop::StopSignal;
-use super::convert;
 use crate::control::mode::{Command, Notice, Reply};
 use crate::diag::{
     DaemonEndpoint, EndpointSettings, ErrorCode, Event, EventKind, GridSize, IncomingRequest,
@@ -24,6 +24,8 @@ use crate::diag::{
 
 /// The longest the thread sleeps (real time) between looks at its inputs.
 const MAX_WAIT: Duration = Duration::from_millis(20);
+/// The shortest wait (a zero timeout means none to iceoryx2's listener).
+const MIN_WAIT: Duration = Duration::from_micros(200);
 /// A request whose client stopped waiting is dropped after this long.
 const REQUEST_EXPIRY: Duration = Duration::from_secs(30);
 
@@ -85,7 +87,8 @@ pub fn run(
             break;
         }
         let wait = setup.clock.sleep_for(next_status).min(MAX_WAIT);
-        let result = ep.wait(wait).and_then(|_| s.serve(&mut ep));
+        // A zero timeout would make iceoryx2 wait without one: look at least a moment.
+        let result = ep.wait(wait.max(MIN_WAIT)).and_then(|_| s.serve(&mut ep));
         if let Err(e) = result {
             if !published_failure {
                 tracing::error!(error = %e, "iceoryx2 endpoint failed; control requests are not served");
@@ -148,20 +151,29 @@ impl Server {
             return;
         };
         if let Request::LoadModel(path) = &request
-            && let Err(e) = self.links.learner.try_send(LearnerMsg::StashLoad {
-                path: path.into(),
-            })
+            && let Err(e) = self
+                .links
+                .learner
+                .try_send(LearnerMsg::StashLoad { path: path.into() })
         {
             let busy = matches!(e, TrySendError::Full(_));
             let _ = incoming.respond(&Response::rejected(
-                if busy { ErrorCode::Busy } else { ErrorCode::Internal },
+                if busy {
+                    ErrorCode::Busy
+                } else {
+                    ErrorCode::Internal
+                },
                 "the learner is not taking requests now (learning?); try again",
             ));
             return;
         }
         self.next_id = self.next_id.wrapping_add(1);
         let id = self.next_id;
-        match self.links.control.try_send(ToControl::Command { id, command }) {
+        match self
+            .links
+            .control
+            .try_send(ToControl::Command { id, command })
+        {
             Ok(()) => {
                 tracing::debug!(%request, id, "control request forwarded");
                 self.pending.insert(
@@ -258,7 +270,9 @@ impl Server {
                 }
             }
             Ok(()) => {
-                let _ = p.request.respond(&Response::accepted(accepted(reply.command)));
+                let _ = p
+                    .request
+                    .respond(&Response::accepted(accepted(reply.command)));
             }
             Err(why) => {
                 let _ = p.request.respond(&Response::rejected(
