@@ -426,6 +426,10 @@ impl hw_mocks::Operator for Person {
                 s.replans >= n.parse::<u32>().map_err(|e| e.to_string())?
             }
             (Some("localised"), None, None) => s.pose.quality == diag::PoseQuality::Fused,
+            // The daemon's own idea of the robot's cell.
+            (Some("daemon-cell"), Some(c), None) => {
+                s.pose.quality == diag::PoseQuality::Fused && s.cell == Some(cell_arg(Some(c))?)
+            }
             (Some("learned"), None, None) => {
                 if let Some(f) = &self.learn_failed {
                     return Err(f.clone());
@@ -440,4 +444,52 @@ impl hw_mocks::Operator for Person {
 /// The cell of a truth pose.
 pub fn cell_of(t: &hw_mocks::Truth) -> Option<Cell> {
     t.cell
+}
+
+/// One Kobuki exchange read back from a capture: a feedback frame the daemon received and the
+/// Base Control commands it sent before the next one.
+#[derive(Debug, Clone)]
+pub struct Exchange {
+    pub t: Duration,
+    pub bumper: u8,
+    pub cliff: u8,
+    pub wheel_drop: u8,
+    /// (speed mm/s, radius mm) of the Base Control commands answering this frame.
+    pub commands: Vec<(i16, i16)>,
+}
+
+/// Reads a Kobuki capture (`kobuki.apcap`) into exchanges.
+pub fn kobuki_exchanges(path: &Path) -> Vec<Exchange> {
+    use apprentice::capture::{Reader, RecordKind};
+    use apprentice::kobuki::{Command, CommandDecoder, FeedbackDecoder};
+    let file = std::fs::File::open(path).unwrap();
+    let mut r = Reader::new(std::io::BufReader::new(file)).unwrap();
+    let (mut fb, mut cmd) = (FeedbackDecoder::new(), CommandDecoder::new());
+    let mut out: Vec<Exchange> = Vec::new();
+    while let Some(rec) = r.next_record().unwrap() {
+        let mut data = rec.data;
+        match rec.kind {
+            RecordKind::Rx => {
+                while let Some(f) = fb.poll(&mut data) {
+                    let b = f.basic.unwrap_or_default();
+                    out.push(Exchange {
+                        t: rec.t,
+                        bumper: b.bumper.0,
+                        cliff: b.cliff.0,
+                        wheel_drop: b.wheel_drop.0,
+                        commands: Vec::new(),
+                    });
+                }
+            }
+            RecordKind::Tx => {
+                while let Some(c) = cmd.poll(&mut data) {
+                    if let (Command::BaseControl(bc), Some(last)) = (c, out.last_mut()) {
+                        last.commands.push((bc.speed, bc.radius));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    out
 }
