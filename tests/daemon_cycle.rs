@@ -19,6 +19,20 @@ fn cells(path: &[diag::Cell]) -> Vec<(u16, u16)> {
     path.iter().map(|c| (c.col, c.row)).collect()
 }
 
+/// The cells the robot's centre passed through since `since` (simulated time), in order.
+fn visited_cells(rig: &Rig, since: std::time::Duration) -> Vec<(u16, u16)> {
+    let mut out: Vec<(u16, u16)> = Vec::new();
+    for p in rig.sim().truth().track().iter().filter(|p| p.t >= since) {
+        if let Some(c) = grid().cell_of(p.pose.x, p.pose.y) {
+            let c = (c.col as u16, c.row as u16);
+            if out.last() != Some(&c) {
+                out.push(c);
+            }
+        }
+    }
+    out
+}
+
 const TAUGHT: [(u16, u16); 7] = [(1, 1), (2, 1), (3, 1), (4, 1), (4, 2), (4, 3), (4, 4)];
 
 #[test]
@@ -87,5 +101,96 @@ fn teach_by_teleop_learn_drive_from_anywhere_and_halt_when_unreachable() {
     let r = rig.ctl(Request::Reset);
     assert_eq!(r.error, None, "{r:?}");
     rig.run("wait-until mode ready timeout 2s");
+    rig.stop();
+}
+
+#[test]
+fn an_obstacle_on_the_route_is_bumped_backed_off_blocked_and_driven_around() {
+    let caps = TempDir::new("bumpcap");
+    let dir = caps.path().to_path_buf();
+    let mut rig = Rig::with(
+        "bump",
+        RigOptions {
+            sim: Box::new(move |b| b.capture_dir(dir)),
+            ..RigOptions::default()
+        },
+    );
+    rig.teach_l_route();
+    carry_to(&mut rig, 1, 1);
+    let t0 = rig.truth().t;
+    // Something now stands on a taught cell.
+    rig.run(
+        "obstacle 3 1\nctl auto\nwait-until bumper timeout 30s\n\
+         wait-until replans >= 1 timeout 10s\nwait-until mode ready timeout 60s\n\
+         expect cell 4 4",
+    );
+    rig.person.refresh();
+    let plan = rig.person.plan.clone().unwrap();
+    assert_eq!(cells(&plan.blocked), [(3, 1)], "the bumped cell is blocked");
+    assert!(
+        rig.person.saw_event(diag::EventKind::Bump, ""),
+        "{}",
+        rig.events_text()
+    );
+    let visited = visited_cells(&rig, t0);
+    assert!(
+        !visited.contains(&(3, 1)),
+        "never drove into the blocked cell: {visited:?}"
+    );
+    rig.stop();
+    // Within one frame: the frame that reports the bumper is answered by a stop (or a
+    // reverse), never by a forward command.
+    let ex = kobuki_exchanges(&caps.path().join("kobuki.apcap"));
+    let first = ex
+        .iter()
+        .position(|e| e.bumper != 0)
+        .expect("the bumper was reported");
+    let answer = &ex[first].commands;
+    assert!(!answer.is_empty(), "the bump frame was answered");
+    assert!(answer.iter().all(|&(speed, _)| speed <= 0), "{answer:?}");
+    // The forward command before it shows the robot was driving into it.
+    assert!(
+        ex[..first]
+            .iter()
+            .rev()
+            .take(5)
+            .any(|e| e.commands.iter().any(|c| c.0 > 0))
+    );
+}
+
+#[test]
+fn ctl_block_and_unblock_while_driving_replan_around_the_cell() {
+    let mut rig = Rig::start("block");
+    rig.teach_l_route();
+    carry_to(&mut rig, 1, 1);
+    let t0 = rig.truth().t;
+    rig.run("ctl auto\nwait-until mode driving timeout 5s\nwait 1s\nctl block 4,2\nwait-until replans >= 1 timeout 10s");
+    rig.person.refresh();
+    let plan = rig.person.plan.clone().unwrap();
+    assert!(cells(&plan.blocked).contains(&(4, 2)));
+    assert!(!cells(&plan.path).contains(&(4, 2)), "{:?}", plan.path);
+    rig.run("wait-until mode ready timeout 60s\nexpect cell 4 4");
+    let visited = visited_cells(&rig, t0);
+    assert!(
+        !visited.contains(&(4, 2)),
+        "went around (4,2): {visited:?}\n{}",
+        rig.events_text()
+    );
+    // Refusals are answered with their reason; unblock clears it.
+    let r = rig.ctl(Request::Block(diag::Cell::new(4, 2)));
+    assert!(
+        r.error.is_some() && r.message.contains("already blocked"),
+        "{r:?}"
+    );
+    let r = rig.ctl(Request::Unblock(diag::Cell::new(4, 2)));
+    assert_eq!(r.error, None, "{r:?}");
+    let r = rig.ctl(Request::Unblock(diag::Cell::new(4, 2)));
+    assert!(
+        r.error.is_some() && r.message.contains("not blocked"),
+        "{r:?}"
+    );
+    rig.run("wait 200ms");
+    rig.person.refresh();
+    assert!(rig.person.plan.clone().unwrap().blocked.is_empty());
     rig.stop();
 }

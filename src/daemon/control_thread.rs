@@ -139,19 +139,17 @@ impl Shell {
             };
             match link.try_open(now) {
                 Attempt::Nothing => {}
-                Attempt::Opened => {
-                    match device {
-                        Device::Kobuki => {
-                            self.health.kobuki_open.store(true, Ordering::Release);
-                            self.last_frame = None;
-                            ctl.kobuki_opened(now);
-                        }
-                        Device::StarGazer => {
-                            self.health.stargazer_open.store(true, Ordering::Release);
-                            ctl.stargazer_opened(now);
-                        }
+                Attempt::Opened => match device {
+                    Device::Kobuki => {
+                        self.health.kobuki_open.store(true, Ordering::Release);
+                        self.last_frame = None;
+                        ctl.kobuki_opened(now);
                     }
-                }
+                    Device::StarGazer => {
+                        self.health.stargazer_open.store(true, Ordering::Release);
+                        ctl.stargazer_opened(now);
+                    }
+                },
                 Attempt::Failed {
                     error,
                     retry_in,
@@ -209,7 +207,9 @@ impl Shell {
                 return;
             }
             let written = Instant::now();
-            let period = self.last_frame.map(|t| arrived.saturating_duration_since(t));
+            let period = self
+                .last_frame
+                .map(|t| arrived.saturating_duration_since(t));
             self.last_frame = Some(arrived);
             ctl.record_timing(period, written.saturating_duration_since(arrived), now);
             self.health.ticked.store(true, Ordering::Release);

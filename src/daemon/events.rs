@@ -36,7 +36,9 @@ fn source(s: Source) -> String {
 /// What an accepted command did, for a person.
 pub fn accepted(c: Command) -> String {
     match c {
-        Command::Teach => "teaching: drive the route, then stop (B0 or `apprentice ctl stop`)".into(),
+        Command::Teach => {
+            "teaching: drive the route, then stop (B0 or `apprentice ctl stop`)".into()
+        }
         Command::Stop => "stopped".into(),
         Command::Auto => "driving the learned route".into(),
         Command::Halt => "halted".into(),
@@ -77,16 +79,21 @@ fn notice(n: &Notice) -> Option<Described> {
             ),
             _ => d(EventKind::Mode, Level::Info, format!("mode {from} → {to}")),
         },
-        Notice::HazardRaised(h) => d(EventKind::Warning, Level::Warn, format!("{h} [{}]", h.code())),
+        Notice::HazardRaised(h) => d(
+            EventKind::Warning,
+            Level::Warn,
+            format!("{h} [{}]", h.code()),
+        ),
         Notice::HazardCleared(h) => d(EventKind::Info, Level::Info, format!("cleared: {h}")),
         Notice::CellBlocked(c) => d(EventKind::Block, Level::Info, format!("cell {c} blocked")),
-        Notice::CellUnblocked(c) => {
-            d(EventKind::Block, Level::Info, format!("cell {c} unblocked"))
-        }
+        Notice::CellUnblocked(c) => d(EventKind::Block, Level::Info, format!("cell {c} unblocked")),
         Notice::LearningFailed(f) => d(
             EventKind::Learn,
             Level::Warn,
-            format!("learning failed: {f} [{}]; the previous model stays", f.code()),
+            format!(
+                "learning failed: {f} [{}]; the previous model stays",
+                f.code()
+            ),
         ),
         Notice::ModelAdopted(src) => d(
             EventKind::Model,
@@ -142,6 +149,16 @@ pub fn describe(e: &ControlEvent) -> Option<Described> {
                 "{} from cell {start}",
                 if *replan { "re-planning" } else { "planning" }
             ),
+        ),
+        ControlEvent::Bumped { at } => d(
+            EventKind::Bump,
+            Level::Warn,
+            match at {
+                Some(c) => {
+                    format!("bump in cell {c}: stopped, backing off to block the cell ahead")
+                }
+                None => "bump: stopped, backing off to block the cell ahead".into(),
+            },
         ),
         ControlEvent::PathRefused => d(
             EventKind::Error,

@@ -13,9 +13,7 @@ use std::sync::mpsc::{Receiver, SyncSender};
 use std::time::{Duration, Instant};
 
 use super::convert;
-use super::messages::{
-    LearnerMsg, LoadedModel, ModelInfo, PlannerMsg, ToIpc, WorkerReply,
-};
+use super::messages::{LearnerMsg, LoadedModel, ModelInfo, PlannerMsg, ToIpc, WorkerReply};
 use super::state_dir::{StateDir, stamp};
 use super::stop::StopSignal;
 use crate::control::mode::{LearnFailure, ModelLoadFailure, ModelSource};
@@ -63,13 +61,21 @@ pub fn run(setup: LearnerSetup, links: LearnerLinks) {
                     Some(path) => load(&setup, &links, &path, ModelSource::Loaded),
                     None => Err(ModelLoadFailure::NotFound),
                 };
-                if links.control.send(WorkerReply::ModelLoaded(result)).is_err() {
+                if links
+                    .control
+                    .send(WorkerReply::ModelLoaded(result))
+                    .is_err()
+                {
                     return;
                 }
             }
             LearnerMsg::LoadAtStart { path } => {
                 let result = load(&setup, &links, &path, ModelSource::Loaded);
-                if links.control.send(WorkerReply::ModelLoaded(result)).is_err() {
+                if links
+                    .control
+                    .send(WorkerReply::ModelLoaded(result))
+                    .is_err()
+                {
                     return;
                 }
             }
@@ -82,7 +88,14 @@ fn say(links: &LearnerLinks, kind: EventKind, text: String) {
     let _ = links.ipc.send(ToIpc::Text { kind, text });
 }
 
-fn progress(links: &LearnerLinks, stage: LearnStage, order: u8, iteration: u32, t0: Instant, message: String) {
+fn progress(
+    links: &LearnerLinks,
+    stage: LearnStage,
+    order: u8,
+    iteration: u32,
+    t0: Instant,
+    message: String,
+) {
     let _ = links.ipc.try_send(ToIpc::Progress(LearnProgress {
         stage,
         order,
@@ -113,19 +126,31 @@ fn learn_demo(
 ) -> Result<ModelInfo, LearnFailure> {
     let t0 = Instant::now();
     let fail = |f: LearnFailure, text: String| {
-        say(links, EventKind::Learn, format!("learning failed: {text}; the previous model stays"));
+        say(
+            links,
+            EventKind::Learn,
+            format!("learning failed: {text}; the previous model stays"),
+        );
         progress(links, LearnStage::Failed, 0, 0, t0, text);
         Err(f)
     };
-    progress(links, LearnStage::Preparing, 0, 0, t0, format!("cleaning {}", demo.display()));
+    progress(
+        links,
+        LearnStage::Preparing,
+        0,
+        0,
+        t0,
+        format!("cleaning {}", demo.display()),
+    );
     let samples = match crate::learn::demo::read_csv(demo) {
         Ok(s) => s,
         Err(e) => return fail(LearnFailure::Io, e.to_string()),
     };
     let name = |i: usize| {
-        samples
-            .get(i)
-            .map_or_else(|| format!("sample {i}"), |s| format!("{}:{}", demo.display(), s.line))
+        samples.get(i).map_or_else(
+            || format!("sample {i}"),
+            |s| format!("{}:{}", demo.display(), s.line),
+        )
     };
     let cleaned = if samples.iter().all(|s| s.t.is_some()) {
         let track: Vec<(f64, f64, f64)> = samples
@@ -183,7 +208,11 @@ fn learn_demo(
     if let Ok(json) = serde_json::to_string_pretty(&learned.summary) {
         let report = models.join(format!("{name}.learn.json"));
         if let Err(e) = write_atomic(&report, json.as_bytes()) {
-            say(links, EventKind::Warning, format!("cannot write the learn report {}: {e}", report.display()));
+            say(
+                links,
+                EventKind::Warning,
+                format!("cannot write the learn report {}: {e}", report.display()),
+            );
         }
     }
     if !learned.summary.reproduced {
@@ -209,7 +238,10 @@ fn learn_demo(
         Err(e) => return fail(LearnFailure::Io, e.to_string()),
     };
     let Some(info) = model_info(&learned.model) else {
-        return fail(LearnFailure::Io, "the model's destination is outside the grid".into());
+        return fail(
+            LearnFailure::Io,
+            "the model's destination is outside the grid".into(),
+        );
     };
     let summary = &learned.summary;
     say(
@@ -224,7 +256,14 @@ fn learn_demo(
             setup.state.model().display()
         ),
     );
-    progress(links, LearnStage::Succeeded, info.order, summary.iterations, t0, String::new());
+    progress(
+        links,
+        LearnStage::Succeeded,
+        info.order,
+        summary.iterations,
+        t0,
+        String::new(),
+    );
     let boxed = Box::new(LoadedModel {
         model: learned.model,
         planner,
@@ -256,7 +295,10 @@ fn load(
     let model = match Model::load(path) {
         Ok(m) => m,
         Err(ModelError::Io { source: e, .. }) if e.kind() == std::io::ErrorKind::NotFound => {
-            return fail(ModelLoadFailure::NotFound, format!("{} does not exist", path.display()));
+            return fail(
+                ModelLoadFailure::NotFound,
+                format!("{} does not exist", path.display()),
+            );
         }
         Err(e @ ModelError::Io { .. }) => return fail(ModelLoadFailure::Io, e.to_string()),
         Err(e) => return fail(ModelLoadFailure::Invalid, e.to_string()),
@@ -290,7 +332,10 @@ fn load(
         Err(e) => return fail(ModelLoadFailure::Invalid, e.to_string()),
     };
     let Some(info) = model_info(&model) else {
-        return fail(ModelLoadFailure::Invalid, "destination outside the grid".into());
+        return fail(
+            ModelLoadFailure::Invalid,
+            "destination outside the grid".into(),
+        );
     };
     // A model loaded by request becomes the one loaded at the next start.
     if path != setup.state.model()

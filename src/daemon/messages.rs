@@ -71,13 +71,19 @@ pub enum RecorderMsg {
 #[derive(Debug)]
 pub enum LearnerMsg {
     /// Learn this finished demonstration file.
-    Learn { demo: PathBuf },
+    Learn {
+        demo: PathBuf,
+    },
     /// The file of a `ctl load` request, kept until the mode machine accepts it.
-    StashLoad { path: PathBuf },
+    StashLoad {
+        path: PathBuf,
+    },
     /// Load the stashed file (the machine accepted the request).
     LoadStashed,
     /// Load this file at start (the last good model).
-    LoadAtStart { path: PathBuf },
+    LoadAtStart {
+        path: PathBuf,
+    },
     Shutdown,
 }
 
@@ -136,7 +142,14 @@ pub enum ControlEvent {
     /// A StarGazer command got no acknowledgement; the session starts over.
     StarGazerNoAck,
     /// A plan was asked for (`replan`: after a bump or a block).
-    PlanRequested { start: Cell, replan: bool },
+    PlanRequested {
+        start: Cell,
+        replan: bool,
+    },
+    /// A bump while driving: stopped this frame, backing off (the robot's cell).
+    Bumped {
+        at: Option<Cell>,
+    },
     /// The plan could not be handed to the executor.
     PathRefused,
     /// Demonstration samples were lost because the recorder fell behind.
@@ -150,10 +163,7 @@ pub enum ControlEvent {
 pub enum ToIpc {
     Reply { id: u32, reply: Reply },
     Event(ControlEvent),
-    Text {
-        kind: diag::EventKind,
-        text: String,
-    },
+    Text { kind: diag::EventKind, text: String },
     Plan(diag::Plan),
     Progress(diag::LearnProgress),
 }

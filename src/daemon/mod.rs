@@ -147,7 +147,9 @@ impl Daemon {
             ..StartReport::default()
         };
         report.warnings.extend(setup::unused_key_warnings(c));
-        let grid = c.grid().map_err(|e| DaemonError::Config(format!("arena/grid: {e}")))?;
+        let grid = c
+            .grid()
+            .map_err(|e| DaemonError::Config(format!("arena/grid: {e}")))?;
         let learn_grid = setup::learn_grid(c).map_err(DaemonError::Config)?;
         let localizer = setup::localizer(c).map_err(DaemonError::Config)?;
         let state = StateDir::new(&c.state.dir);
@@ -245,7 +247,9 @@ impl Daemon {
         };
         daemon.recorder = Some((
             rec_tx.clone(),
-            spawn("apprentice-rec", move || recorder::run(rec_setup, rec_links))?,
+            spawn("apprentice-rec", move || {
+                recorder::run(rec_setup, rec_links)
+            })?,
         ));
 
         let learn_setup = learner::LearnerSetup {

@@ -154,7 +154,11 @@ impl State {
             grid: Some(convert::grid_size(&self.grid)),
             revision: self.revision,
             path: path.iter().map(|c| convert::cell_to_diag(*c)).collect(),
-            blocked: self.blocked.iter().map(|c| convert::cell_to_diag(*c)).collect(),
+            blocked: self
+                .blocked
+                .iter()
+                .map(|c| convert::cell_to_diag(*c))
+                .collect(),
             destination,
             taught,
         };
@@ -249,6 +253,12 @@ mod tests {
         assert!(out.windows(2).all(|w| w[0].is_neighbour(w[1])));
         assert!(!out.contains(&Cell::new(1, 0)));
         let wall = [Cell::new(1, 0), Cell::new(1, 1), Cell::new(1, 2)];
-        assert!(!shortest_path(&g, Cell::new(0, 0), Cell::new(2, 0), &wall, &mut out));
+        assert!(!shortest_path(
+            &g,
+            Cell::new(0, 0),
+            Cell::new(2, 0),
+            &wall,
+            &mut out
+        ));
     }
 }

@@ -50,7 +50,10 @@ impl Recording {
         let name = stamp();
         let partial = dir.join(format!("{name}.csv.partial"));
         let done = dir.join(format!("{name}.csv"));
-        let file = File::options().write(true).create_new(true).open(&partial)?;
+        let file = File::options()
+            .write(true)
+            .create_new(true)
+            .open(&partial)?;
         let mut out = BufWriter::new(file);
         writeln!(out, "{HEADER}")?;
         let mut r = Self {
@@ -212,7 +215,12 @@ fn finish(r: Recording, learn: bool, links: &RecorderLinks) {
                 EventKind::Info,
                 format!("demonstration saved: {} ({rows} samples)", path.display()),
             );
-            if learn && links.learner.send(LearnerMsg::Learn { demo: path }).is_err() {
+            if learn
+                && links
+                    .learner
+                    .send(LearnerMsg::Learn { demo: path })
+                    .is_err()
+            {
                 let _ = links
                     .control
                     .send(WorkerReply::LearningFinished(Err(LearnFailure::Io)));
@@ -372,7 +380,10 @@ mod tests {
             .map(|e| e.path())
             .find(|p| p.to_string_lossy().ends_with(".partial"))
             .unwrap();
-        assert_eq!(std::fs::read_to_string(&partial).unwrap().lines().count(), 6);
+        assert_eq!(
+            std::fs::read_to_string(&partial).unwrap().lines().count(),
+            6
+        );
         tx.send(RecorderMsg::Stop { learn: true }).unwrap();
         let LearnerMsg::Learn { demo } = lrx.recv_timeout(Duration::from_secs(5)).unwrap() else {
             panic!("not a learn request")

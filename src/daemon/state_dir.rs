@@ -47,7 +47,9 @@ impl StateDir {
         }
         // Writable? A read-only state directory would only show when the first demonstration
         // is lost; say so at start instead.
-        let probe = self.root.join(format!(".write-test.{}", std::process::id()));
+        let probe = self
+            .root
+            .join(format!(".write-test.{}", std::process::id()));
         std::fs::write(&probe, b"")
             .and_then(|()| std::fs::remove_file(&probe))
             .map_err(|e| {

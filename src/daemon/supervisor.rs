@@ -57,7 +57,9 @@ fn missing(h: &Health) -> String {
 pub fn run(health: Arc<Health>, stop: StopSignal) {
     let started = Instant::now();
     let watchdog = sd_notify::watchdog_enabled();
-    let period = watchdog.map_or(Duration::from_millis(250), |w| (w / 2).min(Duration::from_millis(250)));
+    let period = watchdog.map_or(Duration::from_millis(250), |w| {
+        (w / 2).min(Duration::from_millis(250))
+    });
     let mut ready_sent = false;
     let mut last_status = String::new();
     let mut hung_reported = false;
@@ -98,12 +100,21 @@ mod tests {
     #[test]
     fn ready_needs_the_ports_and_a_tick_or_the_grace_period() {
         let h = Health::default();
-        assert_eq!(judge(&h, Duration::ZERO), Verdict { alive: false, ready: false });
+        assert_eq!(
+            judge(&h, Duration::ZERO),
+            Verdict {
+                alive: false,
+                ready: false
+            }
+        );
         h.control.beat();
         h.ipc.beat();
         assert!(judge(&h, Duration::ZERO).alive);
         assert!(!judge(&h, Duration::ZERO).ready);
-        assert!(judge(&h, READY_GRACE).ready, "a missing device does not block readiness");
+        assert!(
+            judge(&h, READY_GRACE).ready,
+            "a missing device does not block readiness"
+        );
         h.kobuki_open.store(true, Ordering::Release);
         h.stargazer_open.store(true, Ordering::Release);
         h.ipc_up.store(true, Ordering::Release);

@@ -163,7 +163,10 @@ mod tests {
             last = b;
             let top = bucket_top(b);
             if us < 1 << 25 {
-                assert!(top >= us && (top - us) as f64 <= us as f64 / 8.0 + 1.0, "{us} {top}");
+                assert!(
+                    top >= us && (top - us) as f64 <= us as f64 / 8.0 + 1.0,
+                    "{us} {top}"
+                );
             }
         }
     }
@@ -187,7 +190,11 @@ mod tests {
         let mut w = Window::new(Duration::from_secs(10));
         w.record(Duration::from_millis(50), Duration::ZERO);
         w.record(Duration::from_micros(10), Duration::from_secs(11));
-        assert_eq!(w.percentiles().max, 50_000, "the previous period still counts");
+        assert_eq!(
+            w.percentiles().max,
+            50_000,
+            "the previous period still counts"
+        );
         w.record(Duration::from_micros(10), Duration::from_secs(22));
         assert_eq!(w.percentiles().max, 10);
     }

@@ -4,12 +4,14 @@ use std::sync::mpsc::TrySendError;
 use std::time::Duration;
 
 use super::{Controller, Learning};
+use crate::control::Velocity;
 use crate::control::mode::{
     Action, Event, LearnFailure, Mode, ModelLoadFailure, ModelSource, Notice, PlanFailure, Source,
     Stop,
 };
-use crate::control::Velocity;
-use crate::daemon::messages::{ControlEvent, LearnerMsg, PlannerMsg, RecorderMsg, ToIpc, WorkerReply};
+use crate::daemon::messages::{
+    ControlEvent, LearnerMsg, PlannerMsg, RecorderMsg, ToIpc, WorkerReply,
+};
 use crate::kobuki::SoundSequence;
 
 impl Controller {
@@ -25,7 +27,12 @@ impl Controller {
         match a {
             Action::Reply(r) => match (r.source, self.current_request) {
                 (Source::Ctl, Some(id)) => {
-                    if self.links.ipc.try_send(ToIpc::Reply { id, reply: r }).is_err() {
+                    if self
+                        .links
+                        .ipc
+                        .try_send(ToIpc::Reply { id, reply: r })
+                        .is_err()
+                    {
                         // The ipc thread answers `internal` for a request it never hears of.
                         self.dropped.ipc += 1;
                     }
@@ -71,7 +78,12 @@ impl Controller {
                 self.to_planner(PlannerMsg::Adopt(source));
             }
             Action::LoadModel => {
-                if self.links.learner.try_send(LearnerMsg::LoadStashed).is_err() {
+                if self
+                    .links
+                    .learner
+                    .try_send(LearnerMsg::LoadStashed)
+                    .is_err()
+                {
                     self.step(Event::ModelLoaded(Err(ModelLoadFailure::Io)), now);
                 }
             }
@@ -86,6 +98,8 @@ impl Controller {
             Action::Bump => {
                 let pose = self.pose(now);
                 self.executor.bump(&pose, now);
+                let at = self.grid.cell_of(pose.x, pose.y);
+                self.emit(ControlEvent::Bumped { at });
             }
             Action::MarkBlocked(c) => {
                 self.executor.block(c);

@@ -523,7 +523,12 @@ impl Controller {
             theta: p.theta,
             quality: p.quality,
         };
-        if self.links.recorder.try_send(RecorderMsg::Sample(sample)).is_err() {
+        if self
+            .links
+            .recorder
+            .try_send(RecorderMsg::Sample(sample))
+            .is_err()
+        {
             self.dropped.samples += 1;
         }
     }
