@@ -56,7 +56,7 @@ fn teach_by_teleop_learn_drive_from_anywhere_and_halt_when_unreachable() {
     let sounds = rig.truth().sounds;
     rig.run(
         "press B1\nwait-until mode driving timeout 5s\n\
-         wait-until mode ready timeout 60s\nexpect cell 4 4\nexpect stopped",
+         wait-until mode ready timeout 60s\nexpect cell 4 4\nwait 1500ms\nexpect stopped",
     );
     assert!(rig.truth().sounds > sounds, "the goal chime");
     let plan = rig.person.plan.clone().unwrap();
@@ -66,7 +66,7 @@ fn teach_by_teleop_learn_drive_from_anywhere_and_halt_when_unreachable() {
     // From another cell, by `ctl auto`: the plan joins the taught route and follows it.
     carry_to(&mut rig, 0, 2);
     rig.run("ctl auto\nwait-until mode driving timeout 5s");
-    rig.person.refresh();
+    rig.person.catch_up();
     let path = cells(&rig.person.plan.clone().unwrap().path);
     assert_eq!(path.first(), Some(&(0, 2)), "{path:?}");
     assert!(
@@ -96,7 +96,7 @@ fn teach_by_teleop_learn_drive_from_anywhere_and_halt_when_unreachable() {
     assert!(rig.truth().velocity.0.abs() < 1e-3);
     // Leaving Halted needs the operator.
     rig.run("wait 2s\nexpect stopped");
-    rig.person.refresh();
+    rig.person.catch_up();
     assert_eq!(rig.person.status.mode, Mode::Halted);
     let r = rig.ctl(Request::Reset);
     assert_eq!(r.error, None, "{r:?}");
@@ -124,7 +124,7 @@ fn an_obstacle_on_the_route_is_bumped_backed_off_blocked_and_driven_around() {
          wait-until replans >= 1 timeout 10s\nwait-until mode ready timeout 60s\n\
          expect cell 4 4",
     );
-    rig.person.refresh();
+    rig.person.catch_up();
     let plan = rig.person.plan.clone().unwrap();
     assert_eq!(cells(&plan.blocked), [(3, 1)], "the bumped cell is blocked");
     assert!(
@@ -165,7 +165,7 @@ fn ctl_block_and_unblock_while_driving_replan_around_the_cell() {
     carry_to(&mut rig, 1, 1);
     let t0 = rig.truth().t;
     rig.run("ctl auto\nwait-until mode driving timeout 5s\nwait 1s\nctl block 4,2\nwait-until replans >= 1 timeout 10s");
-    rig.person.refresh();
+    rig.person.catch_up();
     let plan = rig.person.plan.clone().unwrap();
     assert!(cells(&plan.blocked).contains(&(4, 2)));
     assert!(!cells(&plan.path).contains(&(4, 2)), "{:?}", plan.path);
@@ -190,7 +190,7 @@ fn ctl_block_and_unblock_while_driving_replan_around_the_cell() {
         "{r:?}"
     );
     rig.run("wait 200ms");
-    rig.person.refresh();
+    rig.person.catch_up();
     assert!(rig.person.plan.clone().unwrap().blocked.is_empty());
     rig.stop();
 }

@@ -108,8 +108,12 @@ pub fn config(kobuki: &Path, stargazer_port: &Path, state: &Path, ipc: IpcSettin
     c.state.dir = state.to_path_buf();
     c.ipc = ipc;
     c.logging.level = "warn".into();
+    c.diagnostics.status_rate_hz = 50.0;
     c
 }
+
+/// The tests' status rate is 50 Hz; a status two periods old is current.
+pub const STATUS_LAG_MS: u64 = 40;
 
 /// Everything a test needs.
 pub struct Rig {
@@ -166,7 +170,8 @@ impl Rig {
         let mut opts = DaemonOptions::new(cfg, clock);
         opts.node_name = format!("apprentice-test-{tag}");
         let daemon = Daemon::start(opts).unwrap();
-        let person = Person::new(&ipc);
+        let mut person = Person::new(&ipc);
+        person.truth = Some(sim.truth());
         sim.resume();
         let mut rig = Rig {
             sim: Some(sim),
@@ -182,6 +187,12 @@ impl Rig {
 
     pub fn sim(&self) -> &Simulation {
         self.sim.as_ref().unwrap()
+    }
+
+    /// The daemon's status at the moment the world stands at.
+    pub fn status(&mut self) -> Status {
+        self.person.catch_up();
+        self.person.status
     }
 
     pub fn truth(&self) -> hw_mocks::Truth {
@@ -289,6 +300,8 @@ impl Drop for Rig {
 /// status, plan and events.
 pub struct Person {
     _node: ClientNode,
+    /// The simulation's ground truth, to know how current a status is.
+    pub truth: Option<hw_mocks::TruthReader>,
     pub control: ControlClient,
     pub watch: Watcher,
     pub teleop: TeleopSender,
@@ -312,6 +325,7 @@ impl Person {
         let teleop = node.teleop(wait).unwrap();
         Self {
             _node: node,
+            truth: None,
             control,
             watch,
             teleop,
@@ -323,6 +337,27 @@ impl Person {
             modes: Vec::new(),
             learned: false,
             learn_failed: None,
+        }
+    }
+
+    /// Takes what was published until the status describes the simulated moment the world
+    /// stands at (within two status periods), or 1 s of real time passed: the daemon's
+    /// threads work in real time behind the lockstep world.
+    pub fn catch_up(&mut self) {
+        let Some(truth) = self.truth.clone() else {
+            self.refresh();
+            return;
+        };
+        let start = Instant::now();
+        loop {
+            self.refresh();
+            let t = u64::try_from(truth.snapshot().t.as_millis()).unwrap();
+            if self.status.uptime_ms + STATUS_LAG_MS >= t
+                || start.elapsed() > Duration::from_secs(1)
+            {
+                return;
+            }
+            std::thread::sleep(Duration::from_micros(200));
         }
     }
 
@@ -353,6 +388,10 @@ impl Person {
             ));
             self.events.push(e);
         }
+    }
+
+    pub fn events_text_contains(&self, text: &str) -> bool {
+        self.events.iter().any(|e| e.text.contains(text))
     }
 
     pub fn saw_event(&self, kind: diag::EventKind, contains: &str) -> bool {
@@ -414,7 +453,7 @@ impl hw_mocks::Operator for Person {
     }
 
     fn condition(&mut self, condition: &str) -> Result<bool, String> {
-        self.refresh();
+        self.catch_up();
         let s = &self.status;
         let mut w = condition.split_whitespace();
         Ok(match (w.next(), w.next(), w.next()) {
