@@ -77,7 +77,7 @@ fn garbage_and_bit_flips_are_counted_and_skipped_without_halting() {
         "{before:?} → {after:?}"
     );
     assert!(
-        after.bad_checksum >= before.bad_checksum + 1,
+        after.bad_checksum > before.bad_checksum,
         "{before:?} → {after:?}"
     );
     assert!(

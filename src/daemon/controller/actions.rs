@@ -75,7 +75,7 @@ impl Controller {
                 if info.is_some() {
                     self.model = info;
                 }
-                self.to_planner(PlannerMsg::Adopt(source));
+                self.send_planner(PlannerMsg::Adopt(source));
             }
             Action::LoadModel => {
                 if self
@@ -103,9 +103,9 @@ impl Controller {
             }
             Action::MarkBlocked(c) => {
                 self.executor.block(c);
-                self.to_planner(PlannerMsg::Block(c));
+                self.send_planner(PlannerMsg::Block(c));
             }
-            Action::Unblock(c) => self.to_planner(PlannerMsg::Unblock(c)),
+            Action::Unblock(c) => self.send_planner(PlannerMsg::Unblock(c)),
             Action::Replan => {
                 self.replans += 1;
                 self.request_plan(now, true);
@@ -136,7 +136,7 @@ impl Controller {
         }
     }
 
-    fn to_planner(&mut self, m: PlannerMsg) {
+    fn send_planner(&mut self, m: PlannerMsg) {
         if self.links.planner.try_send(m).is_err() {
             self.dropped.planner += 1;
         }
