@@ -314,6 +314,8 @@ pub struct Person {
     pub modes: Vec<diag::Mode>,
     pub learned: bool,
     pub learn_failed: Option<String>,
+    /// Every learning progress stage seen, in order (deduplicated).
+    pub progress: Vec<diag::LearnStage>,
 }
 
 impl Person {
@@ -337,6 +339,7 @@ impl Person {
             modes: Vec::new(),
             learned: false,
             learn_failed: None,
+            progress: Vec::new(),
         }
     }
 
@@ -368,6 +371,11 @@ impl Person {
                 self.modes.push(s.mode);
             }
             self.status = s;
+        }
+        if let Some(p) = self.watch.latest_progress().unwrap()
+            && self.progress.last() != Some(&p.stage)
+        {
+            self.progress.push(p.stage);
         }
         if let Some(p) = self.watch.latest_plan().unwrap() {
             self.plan = Some(p);
@@ -458,6 +466,7 @@ impl hw_mocks::Operator for Person {
         let mut w = condition.split_whitespace();
         Ok(match (w.next(), w.next(), w.next()) {
             (Some("mode"), Some(m), None) => s.mode.as_str() == m,
+            (Some("mode-not"), Some(m), None) => s.mode.as_str() != m,
             (Some("halted"), Some(reason), None) => {
                 s.mode == diag::Mode::Halted && s.halt_reason.is_some_and(|r| r.as_str() == reason)
             }

@@ -17,7 +17,15 @@ use crate::kobuki::SoundSequence;
 impl Controller {
     /// Feeds one event to the machine and carries out its actions in order.
     pub(super) fn step(&mut self, event: Event, now: Duration) {
+        let before = self.machine.mode();
         let actions = self.machine.step(event, now);
+        if let Mode::Halted(reason) = self.machine.mode()
+            && !matches!(before, Mode::Halted(_))
+        {
+            // The machine's `operator` covers B2 and `ctl halt`; the status tells them apart.
+            self.halted_by_button = reason == crate::control::mode::HaltReason::Operator
+                && matches!(event, Event::Button(_));
+        }
         for a in actions.iter() {
             self.act(a, &actions, now);
         }

@@ -145,6 +145,8 @@ pub struct Controller {
     learning: Learning,
 
     teleop_at: Option<Duration>,
+    /// The current halt came from B2 (not `ctl halt`).
+    halted_by_button: bool,
     /// The ipc request id of the command being stepped.
     current_request: Option<u32>,
 
@@ -199,6 +201,7 @@ impl Controller {
             pending_loaded: None,
             learning: Learning::Idle,
             teleop_at: None,
+            halted_by_button: false,
             current_request: None,
             links,
             status_period: setup.status_period,

@@ -47,6 +47,11 @@ impl Controller {
             uptime_ms: ms(now.saturating_sub(self.started)),
             mode: convert::mode(mode),
             halt_reason: match mode {
+                Mode::Halted(crate::control::mode::HaltReason::Operator)
+                    if self.halted_by_button =>
+                {
+                    Some(diag::HaltReason::Button)
+                }
                 Mode::Halted(r) => Some(convert::halt_reason(r)),
                 _ => None,
             },
