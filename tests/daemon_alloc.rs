@@ -105,4 +105,13 @@ fn the_control_thread_does_not_allocate_while_teaching_or_driving() {
         driving, 0,
         "allocations on the control thread while driving"
     );
+    // The counter does see the control thread: a failed reopen formats its message there
+    // (rare and off the frame path, by design).
+    let reopening = counted(|| {
+        rig.run("fault kobuki unplug\nwait 1s\nfault kobuki replug\nwait 1s");
+    });
+    assert!(
+        reopening > 0,
+        "the counter saw nothing on the control thread"
+    );
 }
