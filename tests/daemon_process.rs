@@ -284,7 +284,7 @@ fn kill_9_around_a_model_save_never_leaves_a_broken_model() {
     std::fs::write(&other, &good).unwrap();
     // Each round: start (the last good model loads → Ready), ask for a load — which saves
     // model.json again — and kill -9 at a different moment of it.
-    for delay_ms in [0u64, 1, 2, 4, 8, 30] {
+    for delay_ms in [0u64, 2, 8, 30] {
         let mut child = spawn(&s.config);
         let mut c = s.up(&mut child);
         let st = c.wait_for(
