@@ -1,10 +1,81 @@
-//! `apprentice sim`.
+//! `apprentice sim [--out DIR] [--seed N] [--realtime]`: the real daemon against simulated
+//! hardware — teach the default route by teleop, learn, drive it, block a taught corner and
+//! re-plan, start elsewhere and join the route. Prints the summary JSON on stdout, a progress
+//! line per phase on stderr, and writes the demonstration, the model, the SVG figures, the
+//! serial captures and `summary.json` into `--out`.
+//!
+//! Exit status: 0 when every phase completed and every run reached the goal; 1 when a phase
+//! failed (the message says which; what was produced is still written).
 
+use apprentice::config::LoggingConfig;
+use apprentice::sim::{self, SimOptions};
+use std::io::Write;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+#[command(
+    after_help = "Exit status: 0 all phases completed and every run reached the goal, 1 a phase failed."
+)]
+pub struct Args {
+    /// Where to write the demonstration, model, plots, captures and summary.
+    #[arg(long, value_name = "DIR", default_value = "out")]
+    out: PathBuf,
+    /// Seed of the simulated sensors' noise.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    seed: u64,
+    /// Run at true speed (default: lockstep simulated time, as fast as the machine allows).
+    #[arg(long)]
+    realtime: bool,
+}
 
-pub fn run(_args: Args) -> ExitCode {
-    super::unavailable("sim")
+pub fn run(args: Args) -> ExitCode {
+    // The daemon's own log: warnings and errors on stderr (RUST_LOG overrides).
+    let logging = LoggingConfig {
+        level: "warn".into(),
+        ..LoggingConfig::default()
+    };
+    let _ = apprentice::daemon::logging::init(&logging);
+    let opts = SimOptions {
+        out: args.out,
+        seed: args.seed,
+        realtime: args.realtime,
+    };
+    let mut progress = |line: &str| eprintln!("{line}");
+    match sim::run(&opts, &mut progress) {
+        Ok(summary) => {
+            let json = match serde_json::to_string(&summary) {
+                Ok(j) => j,
+                Err(e) => {
+                    eprintln!("apprentice sim: cannot encode the summary: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            let mut out = std::io::stdout().lock();
+            let _ = writeln!(out, "{json}");
+            let _ = out.flush();
+            let all_reached = !summary.runs.is_empty() && summary.runs.iter().all(|r| r.reached_goal);
+            eprintln!(
+                "sim: {:.1} s simulated in {:.1} s wall; output in {}",
+                summary.sim_s,
+                summary.wall_s,
+                opts.out.display()
+            );
+            match summary.error {
+                Some(e) => {
+                    eprintln!("apprentice sim: failed: {e}");
+                    ExitCode::FAILURE
+                }
+                None if !all_reached => {
+                    eprintln!("apprentice sim: failed: not every run reached the goal");
+                    ExitCode::FAILURE
+                }
+                None => ExitCode::SUCCESS,
+            }
+        }
+        Err(e) => {
+            eprintln!("apprentice sim: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }
