@@ -54,7 +54,8 @@ pub fn run(args: Args) -> ExitCode {
             let mut out = std::io::stdout().lock();
             let _ = writeln!(out, "{json}");
             let _ = out.flush();
-            let all_reached = !summary.runs.is_empty() && summary.runs.iter().all(|r| r.reached_goal);
+            let all_reached =
+                !summary.runs.is_empty() && summary.runs.iter().all(|r| r.reached_goal);
             eprintln!(
                 "sim: {:.1} s simulated in {:.1} s wall; output in {}",
                 summary.sim_s,

@@ -138,7 +138,13 @@ pub fn plots(out: &Path, s: &Summary, corner: hw_mocks::Cell) -> Result<Vec<Stri
         ];
         write(
             "route-taught.svg",
-            svg::routes(&grid, "Taught route and the robot's drive", &traces, &[], goal),
+            svg::routes(
+                &grid,
+                "Taught route and the robot's drive",
+                &traces,
+                &[],
+                goal,
+            ),
         )?;
     }
     if let Some(c) = run_cells("blocked corner") {

@@ -67,18 +67,24 @@ const MODE_TIMEOUT: f64 = 5.0;
 /// this is generous in simulated seconds.
 const LEARN_TIMEOUT: f64 = 3600.0;
 const DRIVE_TIMEOUT: f64 = 300.0;
+/// Real time the daemon gets to open the simulated ports before the world starts anyway.
+const PORTS_WAIT: Duration = Duration::from_secs(10);
 
-/// The other start: off the route in the room's upper left, so the drive has to find its way
-/// to the taught route.
-const OTHER_START: (u32, u32) = (1, 6);
+/// The other start: off the route, inside the S's first bend, so the drive has to find its
+/// way onto the taught route (the learned policy joins it at (5,3)).
+const OTHER_START: (u32, u32) = (3, 3);
 
 /// Runs the whole script. Always returns a summary (also written to `out/summary.json`); its
 /// `error` names the first phase that failed. `Err` only when nothing could be started or the
 /// output directory cannot be written.
 pub fn run(opts: &SimOptions, progress: &mut dyn FnMut(&str)) -> Result<Summary, String> {
     let wall = Instant::now();
-    std::fs::create_dir_all(&opts.out)
-        .map_err(|e| format!("cannot create the output directory {}: {e}", opts.out.display()))?;
+    std::fs::create_dir_all(&opts.out).map_err(|e| {
+        format!(
+            "cannot create the output directory {}: {e}",
+            opts.out.display()
+        )
+    })?;
     let state = TempDir::new("apprentice-sim-state")?;
 
     let route = route::default_route();
@@ -89,7 +95,11 @@ pub fn run(opts: &SimOptions, progress: &mut dyn FnMut(&str)) -> Result<Summary,
         } else {
             TimeMode::Fast
         },
-        start: pose_in(&World::default(), route[0], route::heading(route[0], route[1])),
+        start: pose_in(
+            &World::default(),
+            route[0],
+            route::heading(route[0], route[1]),
+        ),
         ..World::default()
     };
     let grid = world.grid();
@@ -107,7 +117,21 @@ pub fn run(opts: &SimOptions, progress: &mut dyn FnMut(&str)) -> Result<Summary,
     for w in &daemon.report().warnings {
         progress(&format!("daemon warning: {w}"));
     }
-    let mut op = match DaemonOperator::connect(&ipc) {
+    // The world starts with the first scenario: let the daemon open both ports first, so the
+    // lockstep never waits for a host that is not there yet.
+    let health = daemon.health();
+    let opening = Instant::now();
+    while !(health
+        .kobuki_open
+        .load(std::sync::atomic::Ordering::Acquire)
+        && health
+            .stargazer_open
+            .load(std::sync::atomic::Ordering::Acquire))
+        && opening.elapsed() < PORTS_WAIT
+    {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let mut op = match DaemonOperator::connect(&ipc, sim.truth()) {
         Ok(op) => op,
         Err(e) => {
             daemon.request_stop();
@@ -132,7 +156,9 @@ pub fn run(opts: &SimOptions, progress: &mut dyn FnMut(&str)) -> Result<Summary,
         error: None,
     };
     let corner = route::corners(&route).get(1).copied().unwrap_or(route[1]);
-    let result = script(&sim, &mut op, &grid, &route, corner, &daemon, opts, &mut s, progress);
+    let result = script(
+        &sim, &mut op, &grid, &route, corner, &daemon, opts, &mut s, progress,
+    );
     if let Err(e) = &result {
         progress(&format!("sim: FAILED: {e}"));
         s.error = Some(e.clone());
@@ -229,7 +255,7 @@ fn script(
         .wait_until(host("mode ready"), LEARN_TIMEOUT);
     let t0 = sim.clock().now();
     let wall = Instant::now();
-    sim.run_scenario(&teach, op).map_err(|e| {
+    sim.run_scenario(&polled(teach), op).map_err(|e| {
         format!(
             "teaching: {}; recent daemon events: {}",
             scenario_err(e),
@@ -319,7 +345,10 @@ fn script(
             .wait_until(host("ctl-answered"), MODE_TIMEOUT)
             .wait_until(host("localised"), LOCALISE_TIMEOUT)
             .wait_until(
-                host(&format!("daemon-cell {},{}", plan.start.col, plan.start.row)),
+                host(&format!(
+                    "daemon-cell {},{}",
+                    plan.start.col, plan.start.row
+                )),
                 LOCALISE_TIMEOUT,
             )
             .wait(0.5);
@@ -335,8 +364,9 @@ fn script(
             joined_route_at: None,
             error: None,
         };
+        let wall = Instant::now();
         let outcome = sim
-            .run_scenario(&prep, op)
+            .run_scenario(&polled(prep), op)
             .map_err(|e| format!("run '{}': preparing: {}", plan.name, scenario_err(e)))
             .and_then(|_| op.reset_counters())
             .and_then(|()| drive(sim, op, plan.name));
@@ -356,7 +386,8 @@ fn script(
             run.error = Some(e.clone());
         }
         progress(&format!(
-            "sim: run '{}': {} in {:.1} s simulated, {} cells, {} re-plan(s), {} bump(s)",
+            "sim: run '{}': {} in {:.1} s simulated ({:.1} s wall with the set-up), {} cells, \
+             {} re-plan(s), {} bump(s)",
             plan.name,
             if run.reached_goal {
                 "reached the goal"
@@ -364,6 +395,7 @@ fn script(
                 "did NOT reach the goal"
             },
             run.time_s,
+            wall.elapsed().as_secs_f64(),
             run.cells.len(),
             run.replans,
             run.bumps
@@ -375,6 +407,16 @@ fn script(
     Ok(())
 }
 
+/// How often a waiting step looks at its condition (simulated time). Each look waits (real
+/// time) for the daemon's status to catch up with the held world, so looking every tick would
+/// slow the simulation several-fold; a tenth of a second is the resolution of the run times.
+const POLL: Duration = Duration::from_millis(100);
+
+fn polled(mut sc: Scenario) -> Scenario {
+    sc.poll_period = POLL;
+    sc
+}
+
 /// B1, then wait for the destination. Returns the scenario report (started = the press).
 fn drive(sim: &Simulation, op: &mut DaemonOperator, name: &str) -> Result<ScenarioReport, String> {
     let host = |c: &str| Condition::Host(c.to_owned());
@@ -382,7 +424,7 @@ fn drive(sim: &Simulation, op: &mut DaemonOperator, name: &str) -> Result<Scenar
         .press(Button::B1)
         .wait_until(host("mode driving"), MODE_TIMEOUT)
         .wait_until(host("goal-reached"), DRIVE_TIMEOUT);
-    sim.run_scenario(&sc, op).map_err(|e| {
+    sim.run_scenario(&polled(sc), op).map_err(|e| {
         format!(
             "run '{name}': {}; recent daemon events: {}",
             scenario_err(e),
@@ -418,8 +460,7 @@ impl TempDir {
         let n = N.fetch_add(1, Ordering::Relaxed);
         let p = std::env::temp_dir().join(format!("{tag}-{}-{n}", std::process::id()));
         let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p)
-            .map_err(|e| format!("cannot create {}: {e}", p.display()))?;
+        std::fs::create_dir_all(&p).map_err(|e| format!("cannot create {}: {e}", p.display()))?;
         Ok(Self(p))
     }
 

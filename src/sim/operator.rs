@@ -10,7 +10,7 @@
 
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use hw_mocks::Operator;
 
@@ -24,6 +24,11 @@ const OPEN_WAIT: Duration = Duration::from_secs(20);
 /// How long (real time) the worker waits for the answer to one control request. The control
 /// loop answers at its next frame, which the held world may delay by a scenario step.
 const ANSWER_WAIT: Duration = Duration::from_secs(20);
+/// A status this much older (simulated time) than the held world still counts as current: two
+/// periods at the 50 Hz status rate the simulation configures.
+const STATUS_LAG: Duration = Duration::from_millis(40);
+/// The longest (real time) a condition waits for the status to catch up with the world.
+const CATCH_UP_WAIT: Duration = Duration::from_secs(1);
 /// The daemon's event text for a reached destination (`daemon::events`).
 const GOAL_TEXT: &str = "destination reached";
 
@@ -52,12 +57,14 @@ pub struct DaemonOperator {
     ctl_answered: u32,
     /// The first refused or failed control request.
     ctl_failure: Option<String>,
+    /// The simulation's ground truth: how far the world has got, to know how current a status is.
+    truth: hw_mocks::TruthReader,
     _node: ClientNode,
 }
 
 impl DaemonOperator {
     /// Connects to the daemon's services in `ipc` (waiting for them to appear).
-    pub fn connect(ipc: &IpcSettings) -> Result<Self, String> {
+    pub fn connect(ipc: &IpcSettings, truth: hw_mocks::TruthReader) -> Result<Self, String> {
         let node = ClientNode::new(ipc, "apprentice-sim-operator")
             .map_err(|e| format!("operator: iceoryx2 node: {e}"))?;
         let teleop = node
@@ -79,6 +86,7 @@ impl DaemonOperator {
             ctl_sent: 0,
             ctl_answered: 0,
             ctl_failure: None,
+            truth,
             _node: node,
         })
     }
@@ -116,6 +124,23 @@ impl DaemonOperator {
             }
         }
         Ok(())
+    }
+
+    /// Reads what arrived until the status describes the simulated moment the world is held at
+    /// (within [`STATUS_LAG`]), or [`CATCH_UP_WAIT`] of real time passed: the daemon's threads
+    /// work in real time behind the lockstep world.
+    fn catch_up(&mut self) -> Result<(), String> {
+        let start = Instant::now();
+        let lag = u64::try_from(STATUS_LAG.as_millis()).unwrap_or(u64::MAX);
+        loop {
+            self.refresh()?;
+            let t = u64::try_from(self.truth.snapshot().t.as_millis()).unwrap_or(u64::MAX);
+            let seen = self.status.map_or(0, |s| s.uptime_ms);
+            if seen.saturating_add(lag) >= t || start.elapsed() > CATCH_UP_WAIT {
+                return Ok(());
+            }
+            std::thread::sleep(Duration::from_micros(200));
+        }
     }
 
     /// The newest status (after reading what arrived).
@@ -162,7 +187,9 @@ impl DaemonOperator {
     fn not_halted(&self) -> Result<(), String> {
         let s = self.current()?;
         if s.mode == Mode::Halted {
-            let reason = s.halt_reason.map_or("unknown".to_string(), |r| r.to_string());
+            let reason = s
+                .halt_reason
+                .map_or("unknown".to_string(), |r| r.to_string());
             return Err(format!(
                 "the daemon halted ({reason}); recent events: {}",
                 self.recent_events(6)
@@ -279,7 +306,7 @@ impl Operator for DaemonOperator {
     }
 
     fn condition(&mut self, condition: &str) -> Result<bool, String> {
-        self.refresh()?;
+        self.catch_up()?;
         let mut words = condition.split_whitespace();
         match (words.next(), words.next()) {
             // `mode ready`: the daemon reports that mode. A failed learning run cannot become
@@ -319,7 +346,9 @@ impl Operator for DaemonOperator {
                 let Request::Block(want) = want else {
                     return Err(format!("bad cell '{cell}'"));
                 };
-                Ok(self.status.and_then(|s| s.cell) == Some(want))
+                Ok(self
+                    .status
+                    .is_some_and(|s| s.pose.quality == PoseQuality::Fused && s.cell == Some(want)))
             }
             (Some("goal-reached"), None) => {
                 if self.counters.goals > 0 {

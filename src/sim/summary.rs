@@ -118,11 +118,20 @@ mod tests {
     #[test]
     fn joining_is_the_start_of_the_taught_suffix() {
         let taught = [[0, 0], [1, 0], [2, 0], [2, 1]];
-        assert_eq!(joined_at(&[[0, 0], [1, 0], [2, 0], [2, 1]], &taught), Some([0, 0]));
-        assert_eq!(joined_at(&[[1, 1], [1, 0], [2, 0], [2, 1]], &taught), Some([1, 0]));
+        assert_eq!(
+            joined_at(&[[0, 0], [1, 0], [2, 0], [2, 1]], &taught),
+            Some([0, 0])
+        );
+        assert_eq!(
+            joined_at(&[[1, 1], [1, 0], [2, 0], [2, 1]], &taught),
+            Some([1, 0])
+        );
         assert_eq!(joined_at(&[[3, 1], [2, 1]], &taught), Some([2, 1]));
         assert_eq!(joined_at(&[[3, 1], [3, 2]], &taught), None);
         assert_eq!(joined_at(&[], &taught), None);
-        assert_eq!(dedup([[1, 1], [1, 1], [2, 1], [1, 1]]), vec![[1, 1], [2, 1], [1, 1]]);
+        assert_eq!(
+            dedup([[1, 1], [1, 1], [2, 1], [1, 1]]),
+            vec![[1, 1], [2, 1], [1, 1]]
+        );
     }
 }

@@ -6,7 +6,8 @@ use std::path::Path;
 
 use crate::config::{Config, LandmarkConfig};
 use crate::diag::IpcSettings;
-use hw_mocks::{Cell, Grid, Pose, SimBuilder, Simulation, StarGazerConfig, TimeMode};
+use hw_mocks::{Cell, Grid, Lockstep, Pose, SimBuilder, Simulation, StarGazerConfig, TimeMode};
+use std::time::Duration;
 
 /// The room: arena, grid, ceiling landmarks, where the robot stands.
 #[derive(Debug, Clone)]
@@ -72,6 +73,16 @@ impl World {
             .mode(self.mode)
             .start_pose(self.start)
             .stargazer(self.stargazer())
+            .lockstep(Lockstep {
+                // The daemon answers each frame in well under a millisecond when it is
+                // scheduled, but this runs on busy machines (a learning run on the other core,
+                // a compiler): a host the world stops waiting for falls behind in simulated
+                // time and rightly halts on a lost stream. Half a second rides out a long
+                // scheduling gap and costs nothing while the daemon keeps up.
+                read_timeout: Duration::from_millis(500),
+                reply_timeout: Duration::from_millis(500),
+                ..Lockstep::default()
+            })
             .paused();
         for c in &self.obstacles {
             b = b.obstacle(*c);
@@ -108,6 +119,8 @@ impl World {
         c.state.dir = state_dir.to_path_buf();
         c.ipc = ipc;
         c.logging.level = "warn".into();
+        // Conditions of the scripted person are judged on a status at most two periods old.
+        c.diagnostics.status_rate_hz = 50.0;
         c
     }
 }
