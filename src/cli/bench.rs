@@ -3,7 +3,7 @@
 //! `fig5.svg` and `fig5.json` in the output directory. A progress bar goes to stderr.
 
 use super::exit;
-use super::learn::{Bad, bad};
+use super::learn::{bad, Bad};
 use apprentice_learn::basis::BasisKind;
 use apprentice_learn::fig5::{self, Fig5Options};
 use apprentice_learn::learn::{Method, OrderChoice};
@@ -60,9 +60,7 @@ fn list<T>(flag: &str, s: &str, f: impl Fn(&str) -> Option<T>) -> Result<Vec<T>,
 }
 
 fn bench(args: &Args) -> Result<(), Bad> {
-    let sizes = list("--sizes", &args.sizes, |p| {
-        p.parse::<u32>().ok().filter(|n| (2..=200).contains(n))
-    })?;
+    let sizes = list("--sizes", &args.sizes, |p| p.parse::<u32>().ok().filter(|n| (2..=200).contains(n)))?;
     let methods = list("--methods", &args.methods, Method::parse)?;
     let bases = list("--bases", &args.bases, |p| match p {
         "legendre" => Some(BasisKind::Legendre),
@@ -110,7 +108,8 @@ fn bench(args: &Args) -> Result<(), Bad> {
         eprintln!();
     }
     print!("{}", fig5::table(&rows));
-    std::fs::create_dir_all(&args.out).map_err(|e| bad(format!("{}: {e}", args.out.display())))?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| bad(format!("{}: {e}", args.out.display())))?;
     let svg = args.out.join("fig5.svg");
     write_atomic(&svg, fig5::figure(&rows).as_bytes())
         .map_err(|e| bad(format!("{}: {e}", svg.display())))?;

@@ -7,10 +7,10 @@
 
 use super::exit;
 use apprentice_learn::basis::BasisKind;
-use apprentice_learn::clean::{CleanOptions, clean_track, clean_untimed};
-use apprentice_learn::demo::{Sample, read_csv};
+use apprentice_learn::clean::{clean_track, clean_untimed, CleanOptions};
+use apprentice_learn::demo::{read_csv, Sample};
 use apprentice_learn::grid::{Arena, Cell, Grid};
-use apprentice_learn::learn::{LearnOptions, Method, OrderChoice, RewardChoice, learn};
+use apprentice_learn::learn::{learn, LearnOptions, Method, OrderChoice, RewardChoice};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -114,11 +114,9 @@ pub(super) fn parse_cell(flag: &str, s: &str) -> Result<Cell, Bad> {
         .split_once(',')
         .ok_or_else(|| bad(format!("{flag} `{s}`: expected COL,ROW, e.g. 3,4")))?;
     let n = |v: &str| {
-        v.trim().parse::<u32>().map_err(|_| {
-            bad(format!(
-                "{flag} `{s}`: `{v}` is not a cell index (0 or more)"
-            ))
-        })
+        v.trim()
+            .parse::<u32>()
+            .map_err(|_| bad(format!("{flag} `{s}`: `{v}` is not a cell index (0 or more)")))
     };
     Ok(Cell::new(n(a)?, n(b)?))
 }
@@ -134,8 +132,7 @@ fn grid_of(args: &Args) -> Result<Grid, Bad> {
         dims = dims.or(cd);
         arena = arena.or(ca);
     }
-    let (nx, ny) =
-        dims.ok_or_else(|| bad("the grid is not given: use --grid NXxNY (or --config)"))?;
+    let (nx, ny) = dims.ok_or_else(|| bad("the grid is not given: use --grid NXxNY (or --config)"))?;
     let arena = arena.ok_or_else(|| {
         bad("the arena is not given: use --arena XMIN,YMIN,XMAX,YMAX (or --config)")
     })?;
@@ -158,12 +155,7 @@ fn from_config(path: &Path) -> Result<(Option<(u32, u32)>, Option<Arena>), Bad> 
                 .as_float()
                 .or_else(|| v.as_integer().map(|i| i as f64))
                 .map(Some)
-                .ok_or_else(|| {
-                    bad(format!(
-                        "config {}: [arena] {k} is not a number",
-                        path.display()
-                    ))
-                }),
+                .ok_or_else(|| bad(format!("config {}: [arena] {k} is not a number", path.display()))),
         }
     };
     let int = |k: &str| -> Result<Option<u32>, Bad> {
@@ -174,10 +166,7 @@ fn from_config(path: &Path) -> Result<(Option<(u32, u32)>, Option<Arena>), Bad> 
                 .and_then(|i| u32::try_from(i).ok())
                 .map(Some)
                 .ok_or_else(|| {
-                    bad(format!(
-                        "config {}: [arena] {k} is not a whole number",
-                        path.display()
-                    ))
+                    bad(format!("config {}: [arena] {k} is not a whole number", path.display()))
                 }),
         }
     };

@@ -4,7 +4,7 @@
 //! a start outside the grid or blocked, 4 when the destination cannot be reached.
 
 use super::exit;
-use super::learn::{Bad, bad, parse_cell};
+use super::learn::{bad, parse_cell, Bad};
 use apprentice_learn::grid::Cell;
 use apprentice_learn::model::Model;
 use apprentice_learn::planner::PlanError;

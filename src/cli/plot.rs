@@ -3,9 +3,9 @@
 //! blocked, or the route from another start).
 
 use super::exit;
-use super::learn::{Bad, bad, parse_cell};
+use super::learn::{bad, parse_cell, Bad};
 use apprentice_learn::grid::Cell;
-use apprentice_learn::model::{Model, write_atomic};
+use apprentice_learn::model::{write_atomic, Model};
 use apprentice_learn::svg::{self, Trace};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -53,7 +53,8 @@ fn plot(args: &Args) -> Result<(), Bad> {
     let plan = model
         .plan(Some(start), &blocked)
         .map_err(|e| bad(e.to_string()))?;
-    std::fs::create_dir_all(&args.out).map_err(|e| bad(format!("{}: {e}", args.out.display())))?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| bad(format!("{}: {e}", args.out.display())))?;
     let label = if !blocked.is_empty() {
         "detour"
     } else if start != model.demo_cells[0] {
@@ -71,21 +72,13 @@ fn plot(args: &Args) -> Result<(), Bad> {
         Trace {
             label,
             cells: &plan.path,
-            colour: if blocked.is_empty() {
-                svg::PLANNED
-            } else {
-                svg::DETOUR
-            },
+            colour: if blocked.is_empty() { svg::PLANNED } else { svg::DETOUR },
             dashed: true,
         },
     ];
     let title = format!(
         "Taught and {label} route{}",
-        if plan.reached_goal {
-            ""
-        } else {
-            " (destination not reached)"
-        }
+        if plan.reached_goal { "" } else { " (destination not reached)" }
     );
     let files = [
         (
@@ -104,8 +97,7 @@ fn plot(args: &Args) -> Result<(), Bad> {
     let mut written = Vec::new();
     for (name, text) in files {
         let path = args.out.join(name);
-        write_atomic(&path, text.as_bytes())
-            .map_err(|e| bad(format!("{}: {e}", path.display())))?;
+        write_atomic(&path, text.as_bytes()).map_err(|e| bad(format!("{}: {e}", path.display())))?;
         written.push(path.display().to_string());
     }
     println!(

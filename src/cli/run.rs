@@ -15,11 +15,7 @@ use std::sync::Arc;
 )]
 pub struct Args {
     /// The configuration file (documented example: config/apprentice.toml).
-    #[arg(
-        long,
-        value_name = "FILE",
-        default_value = "/etc/apprentice/apprentice.toml"
-    )]
+    #[arg(long, value_name = "FILE", default_value = "/etc/apprentice/apprentice.toml")]
     config: PathBuf,
     /// Check the configuration and exit (0 when it is accepted, 78 when refused).
     #[arg(long)]

@@ -134,16 +134,12 @@ impl Basis {
 
     /// `P_i(x̃_c)` for `i < dx` (Legendre; empty for the indicator basis).
     pub fn px(&self, col: usize) -> &[f64] {
-        self.px
-            .get(col * self.dx..(col + 1) * self.dx)
-            .unwrap_or(&[])
+        self.px.get(col * self.dx..(col + 1) * self.dx).unwrap_or(&[])
     }
 
     /// `P_j(ỹ_r)` for `j < dy` (Legendre; empty for the indicator basis).
     pub fn py(&self, row: usize) -> &[f64] {
-        self.py
-            .get(row * self.dy..(row + 1) * self.dy)
-            .unwrap_or(&[])
+        self.py.get(row * self.dy..(row + 1) * self.dy).unwrap_or(&[])
     }
 
     /// Columns of the grid it was built for.

@@ -67,61 +67,30 @@ impl Default for CleanOptions {
 /// Why a track was refused. Sample numbers are 0-based indices into the track.
 #[derive(Clone, Debug, PartialEq)]
 pub enum CleanError {
-    TooShort {
-        samples: usize,
-        needed: usize,
-    },
-    NotFinite {
-        sample: usize,
-    },
-    TimeBackwards {
-        sample: usize,
-        t: f64,
-        previous: f64,
-    },
+    TooShort { samples: usize, needed: usize },
+    NotFinite { sample: usize },
+    TimeBackwards { sample: usize, t: f64, previous: f64 },
     /// The track jumps and stays away: not an outlier.
-    Jump {
-        sample: usize,
-        distance: f64,
-    },
-    LeavesArena {
-        sample: usize,
-        x: f64,
-        y: f64,
-    },
+    Jump { sample: usize, distance: f64 },
+    LeavesArena { sample: usize, x: f64, y: f64 },
     /// No landmark for too long.
-    GapTooLong {
-        from_sample: usize,
-        to_sample: usize,
-        seconds: f64,
-    },
+    GapTooLong { from_sample: usize, to_sample: usize, seconds: f64 },
     /// The cells before and after a gap can be joined in more than one way.
-    AmbiguousGap {
-        from_sample: usize,
-        to_sample: usize,
-        from: Cell,
-        to: Cell,
-    },
-    TooFewCells {
-        cell: Cell,
-    },
+    AmbiguousGap { from_sample: usize, to_sample: usize, from: Cell, to: Cell },
+    TooFewCells { cell: Cell },
 }
 
 impl CleanError {
     /// The message, with sample numbers rendered by `name` (e.g. as file lines).
     pub fn describe(&self, name: &dyn Fn(usize) -> String) -> String {
         match self {
-            CleanError::TooShort { samples, needed } => {
-                format!("the track is too short: {samples} samples, at least {needed} are needed")
-            }
+            CleanError::TooShort { samples, needed } => format!(
+                "the track is too short: {samples} samples, at least {needed} are needed"
+            ),
             CleanError::NotFinite { sample } => {
                 format!("{}: a coordinate is not a finite number", name(*sample))
             }
-            CleanError::TimeBackwards {
-                sample,
-                t,
-                previous,
-            } => format!(
+            CleanError::TimeBackwards { sample, t, previous } => format!(
                 "{}: time {t} s is earlier than the previous sample's {previous} s",
                 name(*sample)
             ),
@@ -154,9 +123,9 @@ impl CleanError {
                 name(*from_sample),
                 name(*to_sample)
             ),
-            CleanError::TooFewCells { cell } => {
-                format!("the track stays in cell {cell}: a route needs at least two distinct cells")
-            }
+            CleanError::TooFewCells { cell } => format!(
+                "the track stays in cell {cell}: a route needs at least two distinct cells"
+            ),
         }
     }
 }
@@ -370,12 +339,7 @@ fn hysteresis_cells(grid: &Grid, pos: &[(f64, f64)], opts: &CleanOptions) -> Vec
 }
 
 /// Depth of the point into the cell, ignoring sides that lie on the arena's border.
-fn depth_inside(
-    (x0, y0, x1, y1): (f64, f64, f64, f64),
-    x: f64,
-    y: f64,
-    a: &crate::grid::Arena,
-) -> f64 {
+fn depth_inside((x0, y0, x1, y1): (f64, f64, f64, f64), x: f64, y: f64, a: &crate::grid::Arena) -> f64 {
     let mut d = f64::INFINITY;
     if x0 > a.xmin {
         d = d.min(x - x0);
@@ -678,11 +642,9 @@ fn cut_excursions(
             let shallow = v[i + 1..j].iter().all(|w| {
                 (w.first..=w.last).all(|k| {
                     let (x, y) = pos[k];
-                    rect_distance(grid.bounds(v[i].cell), x, y).min(rect_distance(
-                        grid.bounds(v[j].cell),
-                        x,
-                        y,
-                    )) <= radius
+                    rect_distance(grid.bounds(v[i].cell), x, y)
+                        .min(rect_distance(grid.bounds(v[j].cell), x, y))
+                        <= radius
                 })
             });
             if shallow {
@@ -803,35 +765,17 @@ mod tests {
         // Skip from (2,0) to (3,1): the corner is (3,0), since the robot came east and
         // leaves north.
         assert_eq!(
-            fill_between(
-                Cell::new(2, 0),
-                Cell::new(3, 1),
-                Some(Cell::new(1, 0)),
-                Some(Cell::new(3, 2)),
-                &[]
-            ),
+            fill_between(Cell::new(2, 0), Cell::new(3, 1), Some(Cell::new(1, 0)), Some(Cell::new(3, 2)), &[]),
             Some(vec![Cell::new(3, 0)])
         );
         // Came south into (2,0): neither L continues that way.
         assert_eq!(
-            fill_between(
-                Cell::new(2, 0),
-                Cell::new(3, 1),
-                Some(Cell::new(2, 1)),
-                Some(Cell::new(4, 1)),
-                &[]
-            ),
+            fill_between(Cell::new(2, 0), Cell::new(3, 1), Some(Cell::new(2, 1)), Some(Cell::new(4, 1)), &[]),
             None
         );
         // Came north, leaves east: the other corner.
         assert_eq!(
-            fill_between(
-                Cell::new(2, 1),
-                Cell::new(3, 2),
-                Some(Cell::new(2, 0)),
-                Some(Cell::new(4, 2)),
-                &[]
-            ),
+            fill_between(Cell::new(2, 1), Cell::new(3, 2), Some(Cell::new(2, 0)), Some(Cell::new(4, 2)), &[]),
             Some(vec![Cell::new(2, 2)])
         );
     }
@@ -849,17 +793,7 @@ mod tests {
             (1.2, 0.76, 0.75),
         ];
         let e = clean_track(&g, &t, &CleanOptions::default()).unwrap_err();
-        assert!(
-            matches!(
-                e,
-                CleanError::AmbiguousGap {
-                    from_sample: 2,
-                    to_sample: 3,
-                    ..
-                }
-            ),
-            "{e}"
-        );
+        assert!(matches!(e, CleanError::AmbiguousGap { from_sample: 2, to_sample: 3, .. }), "{e}");
         assert!(e.to_string().contains("more than one way"));
     }
 
@@ -879,29 +813,18 @@ mod tests {
     #[test]
     fn too_short_and_one_cell_are_refused() {
         let g = grid();
-        let e = clean_track(
-            &g,
-            &[(0.0, 0.2, 0.2), (0.1, 0.2, 0.2)],
-            &CleanOptions::default(),
-        );
+        let e = clean_track(&g, &[(0.0, 0.2, 0.2), (0.1, 0.2, 0.2)], &CleanOptions::default());
         assert!(matches!(e, Err(CleanError::TooShort { samples: 2, .. })));
         let still: Vec<_> = (0..30).map(|i| (i as f64 * 0.1, 1.2, 1.3)).collect();
         let e = clean_track(&g, &still, &CleanOptions::default()).unwrap_err();
-        assert_eq!(
-            e,
-            CleanError::TooFewCells {
-                cell: Cell::new(2, 2)
-            }
-        );
+        assert_eq!(e, CleanError::TooFewCells { cell: Cell::new(2, 2) });
         assert!(e.to_string().contains("two distinct cells"));
     }
 
     #[test]
     fn leaving_the_arena_is_refused() {
         let g = grid();
-        let t: Vec<_> = (0..60)
-            .map(|i| (i as f64 * 0.1, 3.0 + i as f64 * 0.03, 0.25))
-            .collect();
+        let t: Vec<_> = (0..60).map(|i| (i as f64 * 0.1, 3.0 + i as f64 * 0.03, 0.25)).collect();
         let e = clean_track(&g, &t, &CleanOptions::default()).unwrap_err();
         let CleanError::LeavesArena { sample, x, .. } = e else {
             panic!("{e:?}");
@@ -910,37 +833,24 @@ mod tests {
         assert_eq!(sample, 37);
         assert!(x > 4.1, "x {x}");
         // Jitter just past the edge is not leaving.
-        let edge: Vec<_> = (0..30)
-            .map(|i| (i as f64 * 0.1, 0.3 + i as f64 * 0.03, -0.02))
-            .collect();
+        let edge: Vec<_> = (0..30).map(|i| (i as f64 * 0.1, 0.3 + i as f64 * 0.03, -0.02)).collect();
         assert!(clean_track(&g, &edge, &CleanOptions::default()).is_ok());
     }
 
     #[test]
     fn a_persistent_jump_and_bad_numbers_are_refused() {
         let g = grid();
-        let mut t: Vec<_> = (0..30)
-            .map(|i| (i as f64 * 0.1, 0.3 + i as f64 * 0.01, 0.25))
-            .collect();
+        let mut t: Vec<_> = (0..30).map(|i| (i as f64 * 0.1, 0.3 + i as f64 * 0.01, 0.25)).collect();
         for p in t.iter_mut().skip(15) {
             p.2 += 2.0;
         }
-        assert!(matches!(
-            clean_track(&g, &t, &CleanOptions::default()),
-            Err(CleanError::Jump { sample: 15, .. })
-        ));
+        assert!(matches!(clean_track(&g, &t, &CleanOptions::default()), Err(CleanError::Jump { sample: 15, .. })));
         let mut t: Vec<_> = (0..10).map(|i| (i as f64 * 0.1, 0.3, 0.25)).collect();
         t[4].1 = f64::NAN;
-        assert_eq!(
-            clean_track(&g, &t, &CleanOptions::default()),
-            Err(CleanError::NotFinite { sample: 4 })
-        );
+        assert_eq!(clean_track(&g, &t, &CleanOptions::default()), Err(CleanError::NotFinite { sample: 4 }));
         let mut t: Vec<_> = (0..10).map(|i| (i as f64 * 0.1, 0.3, 0.25)).collect();
         t[5].0 = 0.1;
-        assert!(matches!(
-            clean_track(&g, &t, &CleanOptions::default()),
-            Err(CleanError::TimeBackwards { sample: 5, .. })
-        ));
+        assert!(matches!(clean_track(&g, &t, &CleanOptions::default()), Err(CleanError::TimeBackwards { sample: 5, .. })));
     }
 
     #[test]
@@ -957,24 +867,14 @@ mod tests {
             push(0.25 + i as f64 * 0.05, 0.25);
         }
         // Around (1.75, 0.25): out to x 2.1 (cell 4), up to y 0.6 (row 1), back.
-        for &(x, y) in &[
-            (1.95, 0.25),
-            (2.08, 0.3),
-            (2.1, 0.45),
-            (2.05, 0.58),
-            (1.9, 0.6),
-            (1.75, 0.55),
-        ] {
+        for &(x, y) in &[(1.95, 0.25), (2.08, 0.3), (2.1, 0.45), (2.05, 0.58), (1.9, 0.6), (1.75, 0.55)] {
             push(x, y);
         }
         for i in 0..18 {
             push(1.75, 0.6 + i as f64 * 0.05);
         }
         let c = clean_track(&g, &t, &CleanOptions::default()).unwrap();
-        assert_eq!(
-            c.route.cells(),
-            &cells(&[(0, 0), (1, 0), (2, 0), (3, 0), (3, 1), (3, 2)])[..]
-        );
+        assert_eq!(c.route.cells(), &cells(&[(0, 0), (1, 0), (2, 0), (3, 0), (3, 1), (3, 2)])[..]);
         assert!(c.loops_removed >= 1);
     }
 
@@ -992,10 +892,7 @@ mod tests {
     fn untimed_tracks_work() {
         let g = grid();
         let route = cells(L);
-        let t: Vec<(f64, f64)> = centre_track(&g, &route)
-            .iter()
-            .map(|p| (p.1, p.2))
-            .collect();
+        let t: Vec<(f64, f64)> = centre_track(&g, &route).iter().map(|p| (p.1, p.2)).collect();
         let c = clean_untimed(&g, &t, &CleanOptions::default()).unwrap();
         assert_eq!(c.route.cells(), &route[..]);
     }

@@ -115,11 +115,7 @@ pub fn parse_csv(text: &str, file: &str) -> Result<Vec<Sample>, CsvError> {
             None,
             format!(
                 "the header needs columns `x` and `y` (found: {})",
-                names
-                    .iter()
-                    .map(|n| n.trim())
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                names.iter().map(|n| n.trim()).collect::<Vec<_>>().join(", ")
             ),
         ));
     };
@@ -141,11 +137,7 @@ pub fn parse_csv(text: &str, file: &str) -> Result<Vec<Sample>, CsvError> {
             let raw = fields[i].trim();
             match raw.parse::<f64>() {
                 Ok(v) if v.is_finite() => Ok(v),
-                Ok(_) => Err(err(
-                    line,
-                    Some(name),
-                    format!("`{raw}` is not a finite number"),
-                )),
+                Ok(_) => Err(err(line, Some(name), format!("`{raw}` is not a finite number"))),
                 Err(_) => Err(err(line, Some(name), format!("`{raw}` is not a number"))),
             }
         };
@@ -203,10 +195,7 @@ mod tests {
         let text = "# recorded by teach\nflag,Y,t,x\nok,2.5,0.1,1.0\n\n\"a,b\",3.0,0.2,1.5\r\n";
         let s = parse_csv(text, "d.csv").unwrap();
         assert_eq!(s.len(), 2);
-        assert_eq!(
-            (s[0].t, s[0].x, s[0].y, s[0].line),
-            (Some(0.1), 1.0, 2.5, 3)
-        );
+        assert_eq!((s[0].t, s[0].x, s[0].y, s[0].line), (Some(0.1), 1.0, 2.5, 3));
         assert_eq!((s[1].x, s[1].y, s[1].theta, s[1].line), (1.5, 3.0, None, 5));
     }
 
@@ -214,10 +203,7 @@ mod tests {
     fn errors_name_file_line_and_column() {
         let e = parse_csv("t,x,y\n0,1,2\n0.1,abc,2\n", "demo.csv").unwrap_err();
         assert_eq!((e.line, e.column.as_deref()), (3, Some("x")));
-        assert_eq!(
-            e.to_string(),
-            "demo.csv:3: column `x`: `abc` is not a number"
-        );
+        assert_eq!(e.to_string(), "demo.csv:3: column `x`: `abc` is not a number");
         let e = parse_csv("t,x,y\n0,1\n", "d").unwrap_err();
         assert_eq!(e.line, 2);
         assert!(e.message.contains("2 fields"));
@@ -228,11 +214,6 @@ mod tests {
         let e = parse_csv("x,y\n1,inf\n", "d").unwrap_err();
         assert!(e.message.contains("finite"));
         assert!(parse_csv("", "d").unwrap_err().message.contains("empty"));
-        assert!(
-            parse_csv("x,y\n\"1,2\n", "d")
-                .unwrap_err()
-                .message
-                .contains("quoted")
-        );
+        assert!(parse_csv("x,y\n\"1,2\n", "d").unwrap_err().message.contains("quoted"));
     }
 }

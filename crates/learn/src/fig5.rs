@@ -7,7 +7,7 @@
 
 use crate::basis::BasisKind;
 use crate::grid::Grid;
-use crate::learn::{Clock, LearnError, LearnOptions, Method, OrderChoice, RewardChoice, learn};
+use crate::learn::{learn, Clock, LearnError, LearnOptions, Method, OrderChoice, RewardChoice};
 use crate::route::Route;
 use crate::svg::{self, Series};
 use crate::synth;
@@ -71,8 +71,7 @@ pub fn run(
     opts: &Fig5Options,
     progress: &mut dyn FnMut(usize, usize, &str),
 ) -> Result<Vec<Fig5Row>, LearnError> {
-    let total =
-        opts.sizes.len() * opts.methods.len() * opts.bases.len() * opts.repeats.max(1) as usize;
+    let total = opts.sizes.len() * opts.methods.len() * opts.bases.len() * opts.repeats.max(1) as usize;
     let mut done = 0;
     let mut rows = Vec::new();
     for &n in &opts.sizes {
@@ -99,11 +98,7 @@ pub fn run(
                     let l = learn(&grid, &route, &lo, &mut |_| ControlFlow::Continue(()))?;
                     runs.push(l.summary);
                     done += 1;
-                    progress(
-                        done,
-                        total,
-                        &format!("{} {} {n}x{n}", method.name(), basis.name()),
-                    );
+                    progress(done, total, &format!("{} {} {n}x{n}", method.name(), basis.name()));
                 }
                 let med = |f: &dyn Fn(&crate::learn::Summary) -> f64| {
                     let mut v: Vec<f64> = runs.iter().map(f).collect();
@@ -160,9 +155,7 @@ pub fn figure(rows: &[Fig5Row]) -> String {
     keys.dedup();
     keys.sort();
     keys.dedup();
-    let colours = [
-        "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b",
-    ];
+    let colours = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b"];
     let series = |f: &dyn Fn(&Fig5Row) -> f64| -> Vec<Series> {
         keys.iter()
             .enumerate()
@@ -179,27 +172,9 @@ pub fn figure(rows: &[Fig5Row]) -> String {
             .collect()
     };
     let panels = [
-        svg::line_chart(
-            "(a) total learning time",
-            "states",
-            "ms",
-            &series(&|r| r.total_ms),
-            true,
-        ),
-        svg::line_chart(
-            "(b) iterations",
-            "states",
-            "iterations",
-            &series(&|r| r.iterations as f64),
-            true,
-        ),
-        svg::line_chart(
-            "(c) optimiser time",
-            "states",
-            "ms",
-            &series(&|r| r.lp_ms),
-            true,
-        ),
+        svg::line_chart("(a) total learning time", "states", "ms", &series(&|r| r.total_ms), true),
+        svg::line_chart("(b) iterations", "states", "iterations", &series(&|r| r.iterations as f64), true),
+        svg::line_chart("(c) optimiser time", "states", "ms", &series(&|r| r.lp_ms), true),
     ];
     let mut out = String::from(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"1560\" height=\"360\" viewBox=\"0 0 1560 360\">\n",
@@ -235,11 +210,7 @@ mod tests {
         assert_eq!(rows.len(), 8);
         assert_eq!(calls, 8);
         // The exact method reproduces the route in both bases.
-        assert!(
-            rows.iter()
-                .filter(|r| r.method == "exact")
-                .all(|r| r.reproduced)
-        );
+        assert!(rows.iter().filter(|r| r.method == "exact").all(|r| r.reproduced));
         let t = table(&rows);
         assert_eq!(t.lines().count(), 2 + 8);
         let svg = figure(&rows);

@@ -53,7 +53,9 @@ impl Cell {
 
     /// The move that leads from `self` to the adjacent cell `other`.
     pub fn move_to(self, other: Cell) -> Option<Move> {
-        Move::ALL.into_iter().find(|m| self.step(*m) == Some(other))
+        Move::ALL
+            .into_iter()
+            .find(|m| self.step(*m) == Some(other))
     }
 
     /// The neighbour in direction `m`, without regard to any grid bound except 0.
@@ -278,8 +280,12 @@ impl Grid {
 
     /// The cell with the row-major index `i`.
     pub fn cell(&self, i: usize) -> Option<Cell> {
-        (i < self.len())
-            .then(|| Cell::new((i % self.nx as usize) as u32, (i / self.nx as usize) as u32))
+        (i < self.len()).then(|| {
+            Cell::new(
+                (i % self.nx as usize) as u32,
+                (i / self.nx as usize) as u32,
+            )
+        })
     }
 
     /// The neighbour of `c` in direction `m`, if it is on the grid.
@@ -289,8 +295,7 @@ impl Grid {
 
     /// Iterates over all cells in index order.
     pub fn cells(&self) -> impl Iterator<Item = Cell> + '_ {
-        (0..self.len())
-            .map(|i| Cell::new((i % self.nx as usize) as u32, (i / self.nx as usize) as u32))
+        (0..self.len()).map(|i| Cell::new((i % self.nx as usize) as u32, (i / self.nx as usize) as u32))
     }
 
     /// For every cell index, the index of the neighbour per move (`NONE` off the grid).
@@ -366,10 +371,7 @@ mod tests {
         assert_eq!(t[0], [1, 4, NONE, NONE]);
         assert_eq!(t[7], [NONE, NONE, 6, 3]);
         assert_eq!(g.neighbour(Cell::new(0, 0), Move::West), None);
-        assert_eq!(
-            g.neighbour(Cell::new(0, 0), Move::North),
-            Some(Cell::new(0, 1))
-        );
+        assert_eq!(g.neighbour(Cell::new(0, 0), Move::North), Some(Cell::new(0, 1)));
         assert_eq!(Cell::new(1, 1).move_to(Cell::new(1, 0)), Some(Move::South));
         assert_eq!(Cell::new(1, 1).move_to(Cell::new(2, 2)), None);
     }
@@ -378,16 +380,10 @@ mod tests {
     fn bad_grids_are_refused() {
         let a = grid().arena();
         assert!(matches!(Grid::new(0, 3, a), Err(GridError::Size { .. })));
-        assert!(matches!(
-            Grid::new(2000, 2000, a),
-            Err(GridError::Size { .. })
-        ));
+        assert!(matches!(Grid::new(2000, 2000, a), Err(GridError::Size { .. })));
         let flat = Arena { ymax: a.ymin, ..a };
         assert!(matches!(Grid::new(3, 3, flat), Err(GridError::Arena(_))));
-        let nan = Arena {
-            xmin: f64::NAN,
-            ..a
-        };
+        let nan = Arena { xmin: f64::NAN, ..a };
         assert!(Grid::new(3, 3, nan).is_err());
     }
 }

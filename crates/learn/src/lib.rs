@@ -15,6 +15,6 @@ pub mod model;
 pub mod planner;
 pub mod reward;
 pub mod rng;
-pub mod route;
 pub mod svg;
+pub mod route;
 pub mod synth;

@@ -258,11 +258,7 @@ impl Lp {
     pub fn solve(&self) -> Result<LpSolution, LpError> {
         let a = self.csc()?;
         let n = self.cost.len();
-        if let Some(&(i, j, v)) = self
-            .quad
-            .iter()
-            .find(|(i, j, v)| *j >= n || !v.is_finite() || *i > *j)
-        {
+        if let Some(&(i, j, v)) = self.quad.iter().find(|(i, j, v)| *j >= n || !v.is_finite() || *i > *j) {
             return Err(LpError::BadData(format!("quadratic term ({i}, {j}) = {v}")));
         }
         let p = if self.quad.is_empty() {
@@ -325,22 +321,11 @@ impl Lp {
         };
         Ok(LpSolution {
             status,
-            objective: self
-                .cost
-                .iter()
-                .zip(&sol.x)
-                .map(|(c, x)| c * x)
-                .sum::<f64>()
+            objective: self.cost.iter().zip(&sol.x).map(|(c, x)| c * x).sum::<f64>()
                 + self
                     .quad
                     .iter()
-                    .map(|&(i, j, v)| {
-                        if i == j {
-                            0.5 * v * sol.x[i] * sol.x[i]
-                        } else {
-                            v * sol.x[i] * sol.x[j]
-                        }
-                    })
+                    .map(|&(i, j, v)| if i == j { 0.5 * v * sol.x[i] * sol.x[i] } else { v * sol.x[i] * sol.x[j] })
                     .sum::<f64>(),
             x: sol.x.clone(),
             iterations: sol.iterations,

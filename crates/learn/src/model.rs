@@ -92,33 +92,17 @@ struct FileIn {
 /// Why a model could not be written, read or used.
 #[derive(Debug)]
 pub enum ModelError {
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Io { path: PathBuf, source: std::io::Error },
     /// Not valid JSON (often: truncated).
-    Json {
-        path: Option<PathBuf>,
-        message: String,
-    },
+    Json { path: Option<PathBuf>, message: String },
     /// Valid JSON but not a model, or a field is missing or of the wrong type.
-    Format {
-        path: Option<PathBuf>,
-        message: String,
-    },
+    Format { path: Option<PathBuf>, message: String },
     /// Written by a newer format version.
     Version { path: Option<PathBuf>, found: u64 },
     /// The content does not match its checksum.
-    Checksum {
-        path: Option<PathBuf>,
-        stored: String,
-        computed: String,
-    },
+    Checksum { path: Option<PathBuf>, stored: String, computed: String },
     /// The fields contradict each other.
-    Invalid {
-        path: Option<PathBuf>,
-        message: String,
-    },
+    Invalid { path: Option<PathBuf>, message: String },
 }
 
 fn at(path: &Option<PathBuf>) -> String {
@@ -181,11 +165,7 @@ impl Model {
             },
             arena: grid.arena(),
             basis,
-            order: if basis == BasisKind::Legendre {
-                order
-            } else {
-                None
-            },
+            order: if basis == BasisKind::Legendre { order } else { None },
             reward,
             gamma,
             coefficients,
@@ -204,7 +184,8 @@ impl Model {
 
     pub fn route(&self) -> Result<Route, ModelError> {
         let grid = self.grid()?;
-        Route::new(&grid, self.demo_cells.clone()).map_err(|e| invalid(format!("demo_cells: {e}")))
+        Route::new(&grid, self.demo_cells.clone())
+            .map_err(|e| invalid(format!("demo_cells: {e}")))
     }
 
     /// The basis and reward dependence the coefficients belong to.
@@ -228,9 +209,7 @@ impl Model {
                 "{} coefficients, but a {} basis{} with {} rewards on a {}x{} grid has {}",
                 self.coefficients.len(),
                 self.basis.name(),
-                self.order
-                    .map(|n| format!(" of order {n}"))
-                    .unwrap_or_default(),
+                self.order.map(|n| format!(" of order {n}")).unwrap_or_default(),
                 self.reward.name(),
                 self.grid.nx,
                 self.grid.ny,
@@ -314,8 +293,7 @@ impl Model {
 
     /// Writes the model atomically to `path` (refusing a model that does not validate).
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
-        self.validate()
-            .map_err(|e| with_path(e, &Some(path.to_path_buf())))?;
+        self.validate().map_err(|e| with_path(e, &Some(path.to_path_buf())))?;
         write_atomic(path, self.to_json().as_bytes()).map_err(|source| ModelError::Io {
             path: path.to_path_buf(),
             source,
@@ -453,11 +431,7 @@ pub fn crc32(bytes: &[u8]) -> u32 {
         for (i, e) in t.iter_mut().enumerate() {
             let mut c = i as u32;
             for _ in 0..8 {
-                c = if c & 1 != 0 {
-                    0xEDB8_8320 ^ (c >> 1)
-                } else {
-                    c >> 1
-                };
+                c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
             }
             *e = c;
         }

@@ -194,10 +194,7 @@ impl Planner {
     /// Plans from `start` with the given cells blocked (moves into them are voided), starting
     /// from the unblocked optimum. Allocates nothing.
     pub fn replan(&mut self, start: Cell, blocked: &[Cell]) -> Result<PlanRef<'_>, PlanError> {
-        let s = self
-            .grid
-            .index(start)
-            .ok_or(PlanError::StartOutside(start))?;
+        let s = self.grid.index(start).ok_or(PlanError::StartOutside(start))?;
         for &b in blocked {
             if !self.grid.contains(b) {
                 return Err(PlanError::BlockedOutside(b));
@@ -430,9 +427,7 @@ impl Planner {
                 let cur = self.pol[s];
                 let cur_q = if cur < 4 {
                     match self.target(s, cur as usize) {
-                        Some(t) => {
-                            self.rewards.moves[4 * s + cur as usize] + self.gamma * self.v[t]
-                        }
+                        Some(t) => self.rewards.moves[4 * s + cur as usize] + self.gamma * self.v[t],
                         None => f64::NEG_INFINITY,
                     }
                 } else {
@@ -475,11 +470,7 @@ impl Planner {
             if self.state[u] == 1 {
                 // `u` closes a cycle: it is on the stack. Its value in closed form, then the
                 // rest of the cycle backwards.
-                let p = self
-                    .stack
-                    .iter()
-                    .rposition(|&w| w as usize == u)
-                    .unwrap_or(0);
+                let p = self.stack.iter().rposition(|&w| w as usize == u).unwrap_or(0);
                 let len = self.stack.len() - p;
                 let mut sum = 0.0;
                 let mut disc = 1.0;
@@ -613,11 +604,7 @@ mod tests {
                         best = best.max(r.moves[4 * s + a] + gamma * v[t as usize]);
                     }
                 }
-                next[s] = if best.is_finite() {
-                    best
-                } else {
-                    r.stay[s] + gamma * v[s]
-                };
+                next[s] = if best.is_finite() { best } else { r.stay[s] + gamma * v[s] };
             }
             v = next;
         }
@@ -628,9 +615,7 @@ mod tests {
         let mut x = seed;
         (0..n)
             .map(|_| {
-                x = x
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
                 ((x >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
             })
             .collect()
@@ -678,19 +663,7 @@ mod tests {
         let plan = p.replan(Cell::new(0, 0), &[]).unwrap();
         assert!(plan.reached_goal);
         let cells: Vec<(u32, u32)> = plan.path.iter().map(|c| (c.col, c.row)).collect();
-        assert_eq!(
-            cells,
-            vec![
-                (0, 0),
-                (1, 0),
-                (2, 0),
-                (3, 0),
-                (4, 0),
-                (4, 1),
-                (4, 2),
-                (4, 3)
-            ]
-        );
+        assert_eq!(cells, vec![(0, 0), (1, 0), (2, 0), (3, 0), (4, 0), (4, 1), (4, 2), (4, 3)]);
         // Blocking (4,1) forces a detour through (3,1), (3,2).
         let plan = p.replan(Cell::new(0, 0), &[Cell::new(4, 1)]).unwrap();
         assert!(plan.reached_goal);

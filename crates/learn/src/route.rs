@@ -13,11 +13,7 @@ pub enum RouteError {
     /// Steps `step − 1` and `step` do not share an edge.
     NotAdjacent { step: usize, from: Cell, to: Cell },
     /// The cell of step `second` was already visited at step `first`.
-    Revisits {
-        first: usize,
-        second: usize,
-        cell: Cell,
-    },
+    Revisits { first: usize, second: usize, cell: Cell },
 }
 
 impl fmt::Display for RouteError {
@@ -33,11 +29,7 @@ impl fmt::Display for RouteError {
                 f,
                 "route step {step}: {from} to {to} is not a move to a neighbouring cell"
             ),
-            RouteError::Revisits {
-                first,
-                second,
-                cell,
-            } => write!(
+            RouteError::Revisits { first, second, cell } => write!(
                 f,
                 "route step {second}: cell {cell} was already visited at step {first}"
             ),
@@ -129,10 +121,7 @@ mod tests {
     #[test]
     fn validation_names_the_step() {
         let g = Grid::unit(4, 4).unwrap();
-        assert_eq!(
-            Route::new(&g, cells(&[(0, 0)])),
-            Err(RouteError::TooShort(1))
-        );
+        assert_eq!(Route::new(&g, cells(&[(0, 0)])), Err(RouteError::TooShort(1)));
         assert!(matches!(
             Route::new(&g, cells(&[(0, 0), (1, 0), (1, 4)])),
             Err(RouteError::Outside { step: 2, .. })
@@ -143,11 +132,7 @@ mod tests {
         ));
         assert!(matches!(
             Route::new(&g, cells(&[(0, 0), (1, 0), (1, 1), (0, 1), (0, 0)])),
-            Err(RouteError::Revisits {
-                first: 0,
-                second: 4,
-                ..
-            })
+            Err(RouteError::Revisits { first: 0, second: 4, .. })
         ));
         let r = Route::new(&g, cells(&[(0, 0), (1, 0), (1, 1)])).unwrap();
         assert_eq!(r.goal(), Cell::new(1, 1));

@@ -4,7 +4,7 @@
 //! The grid is drawn in the world's orientation: row 0 at the bottom (y up), column 0 at the
 //! left; cells are labelled `(col,row)` on the axes.
 
-use crate::basis::{BasisKind, axis_coordinate};
+use crate::basis::{axis_coordinate, BasisKind};
 use crate::grid::{Cell, Grid, Move};
 use crate::model::{Model, ModelError};
 use std::fmt::Write;
@@ -90,9 +90,7 @@ fn open(out: &mut String, width: f64, height: f64, title: &str) {
 }
 
 fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
 /// Grid lines and axis labels.
@@ -131,11 +129,7 @@ fn grid_lines(out: &mut String, f: &Frame) {
         }
     }
     let (x, y) = f.at(f.nx as f64 / 2.0, 0.0);
-    let _ = writeln!(
-        out,
-        "<text x=\"{x:.1}\" y=\"{:.1}\" text-anchor=\"middle\">col</text>",
-        y + 30.0
-    );
+    let _ = writeln!(out, "<text x=\"{x:.1}\" y=\"{:.1}\" text-anchor=\"middle\">col</text>", y + 30.0);
     let (x, y) = f.at(0.0, f.ny as f64 / 2.0);
     let _ = writeln!(
         out,
@@ -155,11 +149,7 @@ fn colour(t: f64) -> String {
         (122.0, 209.0, 81.0),
         (253.0, 231.0, 37.0),
     ];
-    let t = if t.is_finite() {
-        t.clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
     let x = t * (STOPS.len() - 1) as f64;
     let i = (x.floor() as usize).min(STOPS.len() - 2);
     let f = x - i as f64;
@@ -184,11 +174,7 @@ fn polyline(out: &mut String, f: &Frame, t: &Trace, width: f64, offset: f64) {
             format!("{:.1},{:.1}", x + offset, y + offset)
         })
         .collect();
-    let dash = if t.dashed {
-        " stroke-dasharray=\"6 4\""
-    } else {
-        ""
-    };
+    let dash = if t.dashed { " stroke-dasharray=\"6 4\"" } else { "" };
     let _ = writeln!(
         out,
         "<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{width:.1}\" \
@@ -251,29 +237,18 @@ pub fn reward_surface(model: &Model) -> Result<String, ModelError> {
     // colour bar gives the values at the quantiles; contours are drawn at quantile levels.
     let mut sorted = values.clone();
     sorted.sort_by(f64::total_cmp);
-    let quantile =
-        |q: f64| sorted[((sorted.len() - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize];
+    let quantile = |q: f64| sorted[((sorted.len() - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize];
     let rank = |v: f64| {
         let below = sorted.partition_point(|x| *x < v);
         let upto = sorted.partition_point(|x| *x <= v);
         let mid = (below + upto) as f64 / 2.0;
-        if sorted.len() > 1 {
-            mid / (sorted.len() - 1) as f64
-        } else {
-            0.5
-        }
+        if sorted.len() > 1 { mid / (sorted.len() - 1) as f64 } else { 0.5 }
     };
     let f = Frame::new(&grid, 90.0);
     let mut out = String::new();
     let title = match model.order {
-        Some(n) => format!(
-            "Reward surface — Legendre order {n}, {} rewards",
-            model.reward.name()
-        ),
-        None => format!(
-            "Reward surface — indicator basis, {} rewards",
-            model.reward.name()
-        ),
+        Some(n) => format!("Reward surface — Legendre order {n}, {} rewards", model.reward.name()),
+        None => format!("Reward surface — indicator basis, {} rewards", model.reward.name()),
     };
     open(&mut out, f.width, f.height, &title);
     for c in grid.cells() {
@@ -362,12 +337,7 @@ pub fn reward_surface(model: &Model) -> Result<String, ModelError> {
 
 /// Segments of the iso-line `f = level` of a sampled field (marching squares), in sample
 /// coordinates.
-fn contour_segments(
-    field: &[f64],
-    nx: usize,
-    ny: usize,
-    level: f64,
-) -> Vec<((f64, f64), (f64, f64))> {
+fn contour_segments(field: &[f64], nx: usize, ny: usize, level: f64) -> Vec<((f64, f64), (f64, f64))> {
     let at = |i: usize, j: usize| field[j * nx + i];
     let mut segs = Vec::new();
     if nx < 2 || ny < 2 {
@@ -389,10 +359,7 @@ fn contour_segments(
                 let (a, b) = (e, (e + 1) % 4);
                 if (c[a] >= level) != (c[b] >= level) {
                     let t = (level - c[a]) / (c[b] - c[a]);
-                    cross.push((
-                        p[a].0 + t * (p[b].0 - p[a].0),
-                        p[a].1 + t * (p[b].1 - p[a].1),
-                    ));
+                    cross.push((p[a].0 + t * (p[b].0 - p[a].0), p[a].1 + t * (p[b].1 - p[a].1)));
                 }
             }
             match cross.len() {
@@ -492,11 +459,7 @@ pub fn routes(grid: &Grid, title: &str, traces: &[Trace], blocked: &[Cell], goal
     let lx = f.left + f.nx as f64 * f.cell + 20.0;
     for (i, t) in traces.iter().enumerate() {
         let y = f.top + 14.0 + i as f64 * 20.0;
-        let dash = if t.dashed {
-            " stroke-dasharray=\"6 4\""
-        } else {
-            ""
-        };
+        let dash = if t.dashed { " stroke-dasharray=\"6 4\"" } else { "" };
         let _ = writeln!(
             out,
             "<line x1=\"{lx:.1}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"{}\" stroke-width=\"3\"{dash}/>\
@@ -523,25 +486,13 @@ pub struct Series {
 }
 
 /// A line chart with markers (log scale on y if `log_y`).
-pub fn line_chart(
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[Series],
-    log_y: bool,
-) -> String {
+pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series], log_y: bool) -> String {
     let (w, h) = (520.0, 360.0);
     let (l, r, t, b) = (70.0, 160.0, 40.0, 50.0);
-    let pts = series
-        .iter()
-        .flat_map(|s| s.points.iter())
-        .filter(|p| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0));
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
+    let pts = series.iter().flat_map(|s| s.points.iter()).filter(|p| {
+        p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0)
+    });
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for p in pts {
         let y = if log_y { p.1.log10() } else { p.1 };
         x0 = x0.min(p.0);
@@ -620,15 +571,8 @@ pub fn line_chart(
             .iter()
             .filter(|p| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0))
             .collect();
-        let line: Vec<String> = ok
-            .iter()
-            .map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1)))
-            .collect();
-        let dash = if s.dashed {
-            " stroke-dasharray=\"5 3\""
-        } else {
-            ""
-        };
+        let line: Vec<String> = ok.iter().map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1))).collect();
+        let dash = if s.dashed { " stroke-dasharray=\"5 3\"" } else { "" };
         let _ = writeln!(
             out,
             "<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"2\"{dash}/>",

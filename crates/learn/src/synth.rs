@@ -75,12 +75,7 @@ impl TrackNoise {
 }
 
 /// A recorded track `(t, x, y)` along `route` on `grid`.
-pub fn track(
-    grid: &Grid,
-    route: &[Cell],
-    noise: &TrackNoise,
-    rng: &mut SplitMix64,
-) -> Vec<(f64, f64, f64)> {
+pub fn track(grid: &Grid, route: &[Cell], noise: &TrackNoise, rng: &mut SplitMix64) -> Vec<(f64, f64, f64)> {
     let dt = 1.0 / noise.rate_hz.max(1.0);
     // The robot's centre as a function of time: straight legs between centres, pivots at turns.
     let mut truth: Vec<(f64, f64, f64, f64)> = Vec::new(); // (x, y, heading, turning 0..1 or -1)
@@ -149,9 +144,7 @@ pub fn track(
             sx += r * (1.0 - a.cos()) * u.0 + r * a.sin() * w.0;
             sy += r * (1.0 - a.cos()) * u.1 + r * a.sin() * w.1;
         }
-        let j = |rng: &mut SplitMix64| {
-            (noise.jitter * rng.normal()).clamp(-3.0 * noise.jitter, 3.0 * noise.jitter)
-        };
+        let j = |rng: &mut SplitMix64| (noise.jitter * rng.normal()).clamp(-3.0 * noise.jitter, 3.0 * noise.jitter);
         sx += j(rng);
         sy += j(rng);
         // Gaps start on a leg (not at the first or last samples), at most one per second.
@@ -168,8 +161,7 @@ pub fn track(
             continue;
         }
         // Outliers: isolated single samples, never next to a gap or at the ends.
-        if on_leg && since_gap > 2 && i as i64 - last_outlier > 4 && rng.unit() < noise.outlier_rate
-        {
+        if on_leg && since_gap > 2 && i as i64 - last_outlier > 4 && rng.unit() < noise.outlier_rate {
             last_outlier = i as i64;
             let d = noise.outlier_distance * (1.0 + rng.unit());
             let a = rng.unit() * std::f64::consts::TAU;

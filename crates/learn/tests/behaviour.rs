@@ -6,7 +6,7 @@ use apprentice_learn::grid::{Cell, Grid};
 use apprentice_learn::learn::detour::detours;
 use apprentice_learn::learn::quality::JOIN_SLACK;
 use apprentice_learn::learn::target::JoinTargets;
-use apprentice_learn::learn::{LearnOptions, learn};
+use apprentice_learn::learn::{learn, LearnOptions};
 use apprentice_learn::model::Model;
 use apprentice_learn::rng::SplitMix64;
 use apprentice_learn::route::Route;
@@ -16,10 +16,7 @@ use std::ops::ControlFlow;
 
 fn learned(g: &Grid, cells: Vec<Cell>) -> (Route, Model) {
     let route = Route::new(g, cells).unwrap();
-    let l = learn(g, &route, &LearnOptions::default(), &mut |_| {
-        ControlFlow::Continue(())
-    })
-    .unwrap();
+    let l = learn(g, &route, &LearnOptions::default(), &mut |_| ControlFlow::Continue(())).unwrap();
     assert!(l.summary.reproduced);
     (route, l.model)
 }
@@ -32,31 +29,20 @@ fn check_joining(g: &Grid, route: &Route, model: &Model) -> Result<(), String> {
     for c in g.cells() {
         let plan = p.replan(c, &[]).unwrap();
         if !plan.reached_goal {
-            return Err(format!(
-                "from {c} the plan never reaches the destination: {:?}",
-                plan.path
-            ));
+            return Err(format!("from {c} the plan never reaches the destination: {:?}", plan.path));
         }
         let (k, step) = plan
             .path
             .iter()
             .enumerate()
-            .find_map(|(k, x)| {
-                g.index(*x)
-                    .and_then(|i| route.step_of_index(i))
-                    .map(|s| (k, s))
-            })
+            .find_map(|(k, x)| g.index(*x).and_then(|i| route.step_of_index(i)).map(|s| (k, s)))
             .ok_or(format!("from {c} the plan never joins the route"))?;
         let d = dist[g.index(c).unwrap()] as usize;
         if k > d + JOIN_SLACK as usize {
-            return Err(format!(
-                "from {c} it joins after {k} moves, a shortest way takes {d}"
-            ));
+            return Err(format!("from {c} it joins after {k} moves, a shortest way takes {d}"));
         }
         if plan.path[k..] != route.cells()[step..] {
-            return Err(format!(
-                "from {c} it leaves the route again after joining at step {step}"
-            ));
+            return Err(format!("from {c} it leaves the route again after joining at step {step}"));
         }
     }
     Ok(())
@@ -66,11 +52,7 @@ fn check_joining(g: &Grid, route: &Route, model: &Model) -> Result<(), String> {
 fn paper_like_routes_are_joined_quickly_from_everywhere() {
     for n in [6, 10] {
         let g = Grid::unit(n, n).unwrap();
-        for cells in [
-            synth::l_route(&g),
-            synth::staircase(&g, 2),
-            synth::staircase(&g, 3),
-        ] {
+        for cells in [synth::l_route(&g), synth::staircase(&g, 2), synth::staircase(&g, 3)] {
             let (route, model) = learned(&g, cells);
             check_joining(&g, &route, &model).unwrap();
         }
@@ -91,19 +73,9 @@ fn a_blocked_corner_costs_only_that_cell() {
         assert!(corners.len() >= 4);
         for k in corners {
             let plan = p.replan(route.start(), &[cells[k]]).unwrap();
-            assert!(
-                plan.reached_goal,
-                "corner {} blocked: {:?}",
-                cells[k], plan.path
-            );
+            assert!(plan.reached_goal, "corner {} blocked: {:?}", cells[k], plan.path);
             let kept = plan.path.iter().filter(|c| cells.contains(c)).count();
-            assert_eq!(
-                kept,
-                cells.len() - 1,
-                "corner {} blocked: {:?}",
-                cells[k],
-                plan.path
-            );
+            assert_eq!(kept, cells.len() - 1, "corner {} blocked: {:?}", cells[k], plan.path);
         }
     }
 }
@@ -111,27 +83,13 @@ fn a_blocked_corner_costs_only_that_cell() {
 #[test]
 fn every_blocked_taught_cell_is_gone_round() {
     let g = Grid::unit(10, 10).unwrap();
-    for cells in [
-        synth::l_route(&g),
-        synth::staircase(&g, 2),
-        synth::staircase(&g, 3),
-    ] {
+    for cells in [synth::l_route(&g), synth::staircase(&g, 2), synth::staircase(&g, 3)] {
         let (route, model) = learned(&g, cells);
         let mut p = model.planner().unwrap();
         for d in detours(&mut p, &g, &route) {
-            assert!(
-                d.reached_goal,
-                "{} blocked: the plan does not reach the destination",
-                d.blocked
-            );
+            assert!(d.reached_goal, "{} blocked: the plan does not reach the destination", d.blocked);
             // Keeps the route up to the block and from close after it.
-            assert!(
-                d.kept + 3 >= d.best,
-                "{} blocked: kept {} of {} taught cells",
-                d.blocked,
-                d.kept,
-                d.best
-            );
+            assert!(d.kept + 3 >= d.best, "{} blocked: kept {} of {} taught cells", d.blocked, d.kept, d.best);
         }
     }
 }

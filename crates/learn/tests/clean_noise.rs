@@ -5,7 +5,7 @@
 //! outliers 1–2 m away on ~2 % of the samples; the sensor up to 10 cm ahead of the robot's
 //! centre, sweeping round it at every pivot, plus a loop of up to 10 cm radius; gaps of up to 1 s.
 
-use apprentice_learn::clean::{CleanOptions, clean_track};
+use apprentice_learn::clean::{clean_track, CleanOptions};
 use apprentice_learn::grid::{Arena, Cell, Grid, Move};
 use apprentice_learn::rng::SplitMix64;
 use apprentice_learn::synth::{self, TrackNoise};
@@ -28,10 +28,7 @@ fn grid(cell: f64, nx: u32, ny: u32) -> Grid {
 /// A self-avoiding walk that may pass beside itself (U-turns included).
 fn walk(g: &Grid, len: usize, rng: &mut SplitMix64) -> Vec<Cell> {
     loop {
-        let mut v = vec![Cell::new(
-            rng.below(g.nx() as u64) as u32,
-            rng.below(g.ny() as u64) as u32,
-        )];
+        let mut v = vec![Cell::new(rng.below(g.nx() as u64) as u32, rng.below(g.ny() as u64) as u32)];
         while v.len() < len {
             let here = v[v.len() - 1];
             let options: Vec<Cell> = Move::ALL
@@ -105,8 +102,5 @@ fn the_generated_noise_exercises_every_cleaning_step() {
         gaps += c.gaps_bridged;
         loops += c.loops_removed;
     }
-    assert!(
-        outliers > 100 && gaps > 5 && loops > 5,
-        "outliers {outliers}, gaps {gaps}, loops {loops}"
-    );
+    assert!(outliers > 100 && gaps > 5 && loops > 5, "outliers {outliers}, gaps {gaps}, loops {loops}");
 }

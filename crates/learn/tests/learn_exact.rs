@@ -9,7 +9,7 @@ use apprentice_learn::basis::{Basis, BasisKind};
 use apprentice_learn::grid::{Cell, Grid};
 use apprentice_learn::learn::exact::REALISABLE;
 use apprentice_learn::learn::shortcut::find_shortcut;
-use apprentice_learn::learn::{LearnOptions, OrderChoice, RewardChoice, learn, value_lp};
+use apprentice_learn::learn::{learn, value_lp, LearnOptions, OrderChoice, RewardChoice};
 use apprentice_learn::reward::{RewardKind, RewardSpace};
 use apprentice_learn::rng::SplitMix64;
 use apprentice_learn::route::Route;
@@ -92,23 +92,12 @@ fn a_route_beside_itself_is_explained_and_learned_with_directions() {
     assert!(!s.reproduced);
     assert!(!s.position_only.possible);
     let why = s.position_only.reason.unwrap();
-    assert!(
-        why.contains("(0,1)") && why.contains("(1,1)") && why.contains("direction"),
-        "{why}"
-    );
+    assert!(why.contains("(0,1)") && why.contains("(1,1)") && why.contains("direction"), "{why}");
     // Rewards that also depend on the direction of travel can, and `auto` uses them.
-    let s = learn(&g, &route, &LearnOptions::default(), &mut go)
-        .unwrap()
-        .summary;
+    let s = learn(&g, &route, &LearnOptions::default(), &mut go).unwrap().summary;
     assert!(s.reproduced);
     assert_eq!(s.reward, "directional");
-    let dm = oracle_margin(
-        &g,
-        &route,
-        Basis::legendre(&g, s.lowest_order.unwrap()),
-        RewardKind::Directional,
-        0.9,
-    );
+    let dm = oracle_margin(&g, &route, Basis::legendre(&g, s.lowest_order.unwrap()), RewardKind::Directional, 0.9);
     assert!(dm > REALISABLE);
 }
 
@@ -123,15 +112,7 @@ fn a_fixed_order_that_cannot_is_reported_not_reproduced() {
     let s = learn(&g, &route, &opts, &mut go).unwrap().summary;
     assert!(!s.reproduced);
     assert_eq!(s.order, Some(2));
-    assert!(
-        oracle_margin(
-            &g,
-            &route,
-            Basis::legendre(&g, 2),
-            RewardKind::Position,
-            0.9
-        ) <= REALISABLE
-    );
+    assert!(oracle_margin(&g, &route, Basis::legendre(&g, 2), RewardKind::Position, 0.9) <= REALISABLE);
 }
 
 #[test]
@@ -145,10 +126,7 @@ fn progress_is_reported_and_can_cancel() {
     })
     .unwrap();
     assert!(seen.iter().any(|p| p.order == Some(2) && p.iteration == 1));
-    let e = learn(&g, &route, &LearnOptions::default(), &mut |_| {
-        ControlFlow::Break(())
-    })
-    .unwrap_err();
+    let e = learn(&g, &route, &LearnOptions::default(), &mut |_| ControlFlow::Break(())).unwrap_err();
     assert_eq!(e, apprentice_learn::learn::LearnError::Cancelled);
 }
 
@@ -157,28 +135,10 @@ fn bad_options_are_refused_not_panicked_on() {
     let g = Grid::unit(4, 4).unwrap();
     let route = Route::new(&g, synth::l_route(&g)).unwrap();
     for gamma in [1.0, -0.1, f64::NAN] {
-        let e = learn(
-            &g,
-            &route,
-            &LearnOptions {
-                gamma,
-                ..LearnOptions::default()
-            },
-            &mut go,
-        )
-        .unwrap_err();
+        let e = learn(&g, &route, &LearnOptions { gamma, ..LearnOptions::default() }, &mut go).unwrap_err();
         assert!(e.to_string().contains("gamma"), "{e}");
     }
-    let e = learn(
-        &g,
-        &route,
-        &LearnOptions {
-            order: OrderChoice::Fixed(0),
-            ..LearnOptions::default()
-        },
-        &mut go,
-    )
-    .unwrap_err();
+    let e = learn(&g, &route, &LearnOptions { order: OrderChoice::Fixed(0), ..LearnOptions::default() }, &mut go).unwrap_err();
     assert!(e.to_string().contains("order 0"));
     // A route of another, larger grid.
     let big = Grid::unit(9, 9).unwrap();

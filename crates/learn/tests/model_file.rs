@@ -2,7 +2,7 @@
 //! incompatible files.
 
 use apprentice_learn::grid::{Arena, Grid};
-use apprentice_learn::learn::{LearnOptions, learn};
+use apprentice_learn::learn::{learn, LearnOptions};
 use apprentice_learn::model::{Model, ModelError};
 use apprentice_learn::rng::SplitMix64;
 use apprentice_learn::route::Route;
@@ -23,24 +23,13 @@ fn model(seed: u64) -> Model {
     let g = Grid::new(
         4 + rng.below(4) as u32,
         4 + rng.below(4) as u32,
-        Arena {
-            xmin: -1.5,
-            ymin: 0.25,
-            xmax: 2.5,
-            ymax: 3.0,
-        },
+        Arena { xmin: -1.5, ymin: 0.25, xmax: 2.5, ymax: 3.0 },
     )
     .unwrap();
-    let route = Route::new(
-        &g,
-        synth::random_route(&g, 3 + rng.below(10) as usize, &mut rng),
-    )
-    .unwrap();
-    learn(&g, &route, &LearnOptions::default(), &mut |_| {
-        ControlFlow::Continue(())
-    })
-    .unwrap()
-    .model
+    let route = Route::new(&g, synth::random_route(&g, 3 + rng.below(10) as usize, &mut rng)).unwrap();
+    learn(&g, &route, &LearnOptions::default(), &mut |_| ControlFlow::Continue(()))
+        .unwrap()
+        .model
 }
 
 proptest! {
@@ -97,10 +86,7 @@ fn incompatible_and_foreign_files_are_refused_with_a_message() {
     assert!(matches!(e, ModelError::Version { found: 2, .. }), "{e}");
     assert!(e.to_string().contains("newer"));
     let foreign = text.replacen("apprentice-model", "something-else", 1);
-    assert!(matches!(
-        Model::from_json(&foreign),
-        Err(ModelError::Format { .. })
-    ));
+    assert!(matches!(Model::from_json(&foreign), Err(ModelError::Format { .. })));
     let e = Model::from_json("{\"format\":\"apprentice-model\",\"version\":1}").unwrap_err();
     assert!(e.to_string().contains("missing field"), "{e}");
     let e = Model::from_json("not json").unwrap_err();
@@ -117,27 +103,14 @@ fn an_inconsistent_model_is_refused_even_with_a_good_checksum() {
     assert!(matches!(e, ModelError::Invalid { .. }));
     assert!(e.to_string().contains("coefficients"), "{e}");
     let dir = tmp_dir("inconsistent");
-    assert!(
-        m.save(&dir.join("m.json")).is_err(),
-        "an invalid model must not be written"
-    );
+    assert!(m.save(&dir.join("m.json")).is_err(), "an invalid model must not be written");
     assert!(std::fs::read_dir(&dir).unwrap().next().is_none());
     let mut m = model(5);
     m.gamma = 1.5;
-    assert!(
-        Model::from_json(&m.to_json())
-            .unwrap_err()
-            .to_string()
-            .contains("gamma")
-    );
+    assert!(Model::from_json(&m.to_json()).unwrap_err().to_string().contains("gamma"));
     let mut m = model(5);
     m.demo_cells.push(apprentice_learn::grid::Cell::new(99, 99));
-    assert!(
-        Model::from_json(&m.to_json())
-            .unwrap_err()
-            .to_string()
-            .contains("demo_cells")
-    );
+    assert!(Model::from_json(&m.to_json()).unwrap_err().to_string().contains("demo_cells"));
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! A re-plan allocates nothing: it may run on the control thread.
 
 use apprentice_learn::grid::{Cell, Grid};
-use apprentice_learn::learn::{LearnOptions, learn};
+use apprentice_learn::learn::{learn, LearnOptions};
 use apprentice_learn::route::Route;
 use apprentice_learn::synth;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -41,11 +41,9 @@ fn allocations<T>(f: impl FnOnce() -> T) -> (T, usize) {
 fn replanning_allocates_nothing() {
     let g = Grid::unit(12, 12).unwrap();
     let route = Route::new(&g, synth::staircase(&g, 3)).unwrap();
-    let model = learn(&g, &route, &LearnOptions::default(), &mut |_| {
-        ControlFlow::Continue(())
-    })
-    .unwrap()
-    .model;
+    let model = learn(&g, &route, &LearnOptions::default(), &mut |_| ControlFlow::Continue(()))
+        .unwrap()
+        .model;
     let mut planner = model.planner().unwrap();
     let mut out = Vec::with_capacity(g.len() + 1);
     for (i, &b) in route.cells()[1..route.len() - 1].iter().enumerate() {
@@ -53,9 +51,7 @@ fn replanning_allocates_nothing() {
         let ((), n) = allocations(|| {
             let plan = planner.replan(route.start(), &blocked).unwrap();
             assert!(!plan.path.is_empty());
-            planner
-                .replan_into(Cell::new(0, 11), &blocked, &mut out)
-                .unwrap();
+            planner.replan_into(Cell::new(0, 11), &blocked, &mut out).unwrap();
             let _ = planner.next_move(Cell::new(3, 3));
             let _ = planner.replan(Cell::new(99, 0), &blocked);
         });

@@ -39,7 +39,7 @@
 //!
 //! The coefficients are stored scaled to `|α| ≤ 1` (a positive scale changes no policy).
 
-use super::features::{Accumulator, Path, PathWalker, SparseVec, path_features};
+use super::features::{path_features, Accumulator, Path, PathWalker, SparseVec};
 use super::target::JoinTargets;
 use super::{LearnError, Progress, Stage, Timer};
 use crate::basis::BasisKind;
@@ -257,10 +257,7 @@ enum Mode {
 
 /// What a solve gave.
 enum Solved {
-    Point {
-        alpha: Vec<f64>,
-        margin: f64,
-    },
+    Point { alpha: Vec<f64>, margin: f64 },
     /// The solver gave up (shaping only).
     Failed,
 }
@@ -450,9 +447,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             rounds += 1;
             shape_solves += 1;
             report(progress, Stage::Shaping, order, rounds)?;
-            let Solved::Point { alpha, .. } =
-                self.solve(space, &rows, &weight, Mode::Shape(limit))?
-            else {
+            let Solved::Point { alpha, .. } = self.solve(space, &rows, &weight, Mode::Shape(limit))? else {
                 break;
             };
             let table = space.table(&alpha);
@@ -495,10 +490,7 @@ impl<'p, 'a> Learner<'p, 'a> {
                 if !pool.contains(&path) {
                     pool.push(path);
                 }
-                if !rows
-                    .iter()
-                    .any(|r| r.kind == RowKind::Soft && r.cond.s == s)
-                {
+                if !rows.iter().any(|r| r.kind == RowKind::Soft && r.cond.s == s) {
                     // A cell outside the initial set (large grids): its target row too.
                     rows.push(Row {
                         cond: c,
@@ -576,7 +568,9 @@ impl<'p, 'a> Learner<'p, 'a> {
             }
             let via = match row.kind {
                 RowKind::Detour { scn, pos } => b.scenario_value(&self.scenarios, scn, pos),
-                RowKind::DetourBack { scn, pos } => b.scenario_value(&self.scenarios, scn, pos + 1),
+                RowKind::DetourBack { scn, pos } => {
+                    b.scenario_value(&self.scenarios, scn, pos + 1)
+                }
                 _ => b.value(c.via),
             };
             terms.push((via, -p.gamma));
@@ -627,9 +621,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             }),
             // Neither program can be infeasible or unbounded (see `Mode`); if the solver says
             // so anyway, treat it as a failed solve.
-            LpStatus::Infeasible | LpStatus::Unbounded if matches!(mode, Mode::Shape(_)) => {
-                Ok(Solved::Failed)
-            }
+            LpStatus::Infeasible | LpStatus::Unbounded if matches!(mode, Mode::Shape(_)) => Ok(Solved::Failed),
             other => Err(LearnError::Solver(LpError::Solver(format!(
                 "the margin program ended {other:?}"
             )))),
@@ -818,10 +810,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             let Ok(plan) = self.planner.replan(p.route.start(), &[blocked]) else {
                 continue;
             };
-            let after = p
-                .route
-                .step_of_index(sc.cells[sc.rejoin])
-                .map_or(p.steps.len(), |j| j + 1);
+            let after = p.route.step_of_index(sc.cells[sc.rejoin]).map_or(p.steps.len(), |j| j + 1);
             let full = sc.cells.iter().chain(&p.steps[after..]).copied();
             let mut deviation = None;
             for (pos, (want, got)) in full.zip(plan.path.iter()).enumerate() {
@@ -963,12 +952,7 @@ impl<'b, 'a> Builder<'b, 'a> {
                 continue;
             }
             let (x, y) = (sc.cells[q], sc.cells[q + 1]);
-            let m = self
-                .p
-                .grid
-                .cell(x)
-                .zip(self.p.grid.cell(y))
-                .and_then(|(a, b)| a.move_to(b));
+            let m = self.p.grid.cell(x).zip(self.p.grid.cell(y)).and_then(|(a, b)| a.move_to(b));
             let v = self.lp.var(0.0);
             terms.clear();
             terms.push((v, 1.0));
@@ -1021,11 +1005,8 @@ impl<'b, 'a> Builder<'b, 'a> {
         let v = self.lp.var(0.0);
         let py = basis.py(row).to_vec();
         self.lp.eq(
-            std::iter::once((v, 1.0)).chain(
-                py.iter()
-                    .enumerate()
-                    .map(|(j, pj)| (b * d0 + i * dy + j, -pj)),
-            ),
+            std::iter::once((v, 1.0))
+                .chain(py.iter().enumerate().map(|(j, pj)| (b * d0 + i * dy + j, -pj))),
             0.0,
         );
         self.u.insert((b, i, row), v);
@@ -1112,9 +1093,7 @@ fn scenarios(p: &Problem) -> Vec<Scenario> {
     let last = p.steps.len() - 1;
     let mut ks: Vec<usize> = (1..last).collect();
     if ks.len() > MAX_SCENARIOS {
-        let corners: Vec<usize> = (1..last)
-            .filter(|&k| p.moves[k - 1] != p.moves[k])
-            .collect();
+        let corners: Vec<usize> = (1..last).filter(|&k| p.moves[k - 1] != p.moves[k]).collect();
         let stride = ks.len().div_ceil(MAX_SCENARIOS / 2);
         ks = corners
             .into_iter()

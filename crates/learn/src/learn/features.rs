@@ -25,10 +25,7 @@ impl SparseVec {
     }
 
     pub fn terms(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
-        self.idx
-            .iter()
-            .zip(&self.val)
-            .map(|(i, v)| (*i as usize, *v))
+        self.idx.iter().zip(&self.val).map(|(i, v)| (*i as usize, *v))
     }
 }
 
@@ -157,11 +154,7 @@ pub fn path_features(
     let tail = 1.0 / (1.0 - gamma.powi(cycle_len as i32));
     let mut disc = 1.0;
     for (k, &(s, a)) in path.steps.iter().enumerate() {
-        let w = if k >= path.cycle_start {
-            disc * tail
-        } else {
-            disc
-        };
+        let w = if k >= path.cycle_start { disc * tail } else { disc };
         let s = s as usize;
         match Move::from_index(a as usize).filter(|_| nbr[s][a as usize] != NONE) {
             Some(m) => space.for_each_move(s, m, |i, v| acc.add(i, w * v)),
@@ -184,9 +177,7 @@ mod tests {
         // For any reward, F(path of the optimal policy)·α must equal the planner's value.
         let g = Grid::unit(5, 4).unwrap();
         let space = RewardSpace::new(Basis::legendre(&g, 3), RewardKind::Directional);
-        let coeffs: Vec<f64> = (0..space.dim())
-            .map(|k| ((k * 37 % 11) as f64 - 5.0) / 5.0)
-            .collect();
+        let coeffs: Vec<f64> = (0..space.dim()).map(|k| ((k * 37 % 11) as f64 - 5.0) / 5.0).collect();
         let table: RewardTable = space.table(&coeffs);
         let goal = crate::grid::Cell::new(4, 3);
         let p = crate::planner::Planner::new(g, table, 0.85, goal);
@@ -196,11 +187,7 @@ mod tests {
         for s in 0..g.len() {
             let f = w.features(&space, &nbr, p.policy(), s, 0.85, &mut acc);
             let v = f.dot(&coeffs);
-            assert!(
-                (v - p.values()[s]).abs() < 1e-9,
-                "cell {s}: {v} vs {}",
-                p.values()[s]
-            );
+            assert!((v - p.values()[s]).abs() < 1e-9, "cell {s}: {v} vs {}", p.values()[s]);
         }
     }
 

@@ -81,9 +81,7 @@ impl Method {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum OrderChoice {
     /// `max: None` means up to `max(nx, ny)`, where the basis spans every grid function.
-    Auto {
-        max: Option<u32>,
-    },
+    Auto { max: Option<u32> },
     Fixed(u32),
 }
 
@@ -309,10 +307,7 @@ pub fn learn(
                 if lowest.is_none() {
                     lowest = Some(candidate.clone());
                     chosen = Some(candidate);
-                } else if chosen
-                    .as_ref()
-                    .is_some_and(|c| candidate.3.better_than(&c.3))
-                {
+                } else if chosen.as_ref().is_some_and(|c| candidate.3.better_than(&c.3)) {
                     chosen = Some(candidate);
                 }
                 if behaves {
@@ -454,9 +449,7 @@ fn validate(grid: &Grid, route: &Route, opts: &LearnOptions) -> Result<(), Learn
         )));
     }
     if opts.method == Method::Paper && opts.max_iterations == 0 {
-        return Err(LearnError::Options(
-            "max iterations must be at least 1".into(),
-        ));
+        return Err(LearnError::Options("max iterations must be at least 1".into()));
     }
     Ok(())
 }

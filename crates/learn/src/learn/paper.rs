@@ -81,10 +81,7 @@ pub(crate) fn learn(
                     return STAY;
                 }
                 let moves: Vec<u8> = (0..4u8).filter(|&a| nbr[s][a as usize] != NONE).collect();
-                moves
-                    .get(rng.below(moves.len() as u64) as usize)
-                    .copied()
-                    .unwrap_or(STAY)
+                moves.get(rng.below(moves.len() as u64) as usize).copied().unwrap_or(STAY)
             })
             .collect();
         let first = walker.features(&space, &nbr, &random, start, gamma, &mut acc);
@@ -93,9 +90,7 @@ pub(crate) fn learn(
         // simplex solver returns a vertex, an interior-point one the centre of the optimal
         // face. A tiny seeded tie-break on the objective makes the optimum a unique vertex,
         // as the paper's (and most) LP-IRL implementations get — see the module docs.
-        let tie: Vec<f64> = (0..d)
-            .map(|_| TIE_BREAK * (2.0 * rng.unit() - 1.0))
-            .collect();
+        let tie: Vec<f64> = (0..d).map(|_| TIE_BREAK * (2.0 * rng.unit() - 1.0)).collect();
         let mut alpha = vec![0.0; d];
         let mut found = false;
         for _ in 0..opts.max_iterations {

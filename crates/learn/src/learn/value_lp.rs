@@ -45,13 +45,7 @@ struct Layout {
     off_route: Vec<usize>,
 }
 
-fn layout(
-    lp: &mut Lp,
-    space: &RewardSpace,
-    grid: &Grid,
-    route: &Route,
-    nbr: &[[u32; 4]],
-) -> Layout {
+fn layout(lp: &mut Lp, space: &RewardSpace, grid: &Grid, route: &Route, nbr: &[[u32; 4]]) -> Layout {
     let d = space.dim();
     let n = grid.len();
     lp.vars(d, 0.0);
@@ -196,12 +190,7 @@ fn common_rows(
 }
 
 /// The program: `(lp, number of coefficients, margin variable)`.
-pub fn margin_program(
-    space: &RewardSpace,
-    grid: &Grid,
-    route: &Route,
-    gamma: f64,
-) -> (Lp, usize, usize) {
+pub fn margin_program(space: &RewardSpace, grid: &Grid, route: &Route, gamma: f64) -> (Lp, usize, usize) {
     let nbr = grid.neighbour_table();
     let mut lp = Lp::new();
     let l = layout(&mut lp, space, grid, route, &nbr);
@@ -223,10 +212,7 @@ pub fn max_margin(
     let (lp, d, t) = margin_program(space, grid, route, gamma);
     let sol = lp.solve()?;
     if sol.status != LpStatus::Optimal {
-        return Err(LpError::Solver(format!(
-            "margin program ended {:?}",
-            sol.status
-        )));
+        return Err(LpError::Solver(format!("margin program ended {:?}", sol.status)));
     }
     Ok(MaxMargin {
         coeffs: sol.x[..d].to_vec(),
