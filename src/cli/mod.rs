@@ -11,8 +11,6 @@ pub mod run;
 pub mod sim;
 pub mod teleop;
 
-use std::process::ExitCode;
-
 /// Exit codes shared by the commands (DESIGN.md contracts).
 pub mod exit {
     /// `ctl`: the daemon refused the request (its answer says why).
@@ -27,10 +25,4 @@ pub mod exit {
     pub const UNAVAILABLE: u8 = 69;
     /// A configuration that is refused at start (sysexits EX_CONFIG).
     pub const CONFIG: u8 = 78;
-}
-
-/// Placeholder for a command whose issue has not landed yet.
-pub fn unavailable(name: &str) -> ExitCode {
-    eprintln!("apprentice {name}: not built yet in this version");
-    ExitCode::FAILURE
 }

@@ -7,7 +7,7 @@
 //! Exit status: 0 when every phase completed and every run reached the goal; 1 when a phase
 //! failed (the message says which; what was produced is still written).
 
-use apprentice::config::LoggingConfig;
+use apprentice::config::{LogTarget, LoggingConfig};
 use apprentice::sim::{self, SimOptions};
 use std::io::Write;
 use std::path::PathBuf;
@@ -30,10 +30,11 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> ExitCode {
-    // The daemon's own log: warnings and errors on stderr (RUST_LOG overrides).
+    // The daemon's own log: warnings and errors on stderr, with the progress lines (RUST_LOG
+    // overrides the level).
     let logging = LoggingConfig {
         level: "warn".into(),
-        ..LoggingConfig::default()
+        target: LogTarget::Stderr,
     };
     let _ = apprentice::daemon::logging::init(&logging);
     let opts = SimOptions {
