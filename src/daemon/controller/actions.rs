@@ -17,7 +17,15 @@ use crate::kobuki::SoundSequence;
 impl Controller {
     /// Feeds one event to the machine and carries out its actions in order.
     pub(super) fn step(&mut self, event: Event, now: Duration) {
+        let before = self.machine.mode();
         let actions = self.machine.step(event, now);
+        if let Mode::Halted(reason) = self.machine.mode()
+            && !matches!(before, Mode::Halted(_))
+        {
+            // The machine's `operator` covers B2 and `ctl halt`; the status tells them apart.
+            self.halted_by_button = reason == crate::control::mode::HaltReason::Operator
+                && matches!(event, Event::Button(_));
+        }
         for a in actions.iter() {
             self.act(a, &actions, now);
         }
@@ -75,7 +83,7 @@ impl Controller {
                 if info.is_some() {
                     self.model = info;
                 }
-                self.to_planner(PlannerMsg::Adopt(source));
+                self.send_planner(PlannerMsg::Adopt(source));
             }
             Action::LoadModel => {
                 if self
@@ -103,9 +111,9 @@ impl Controller {
             }
             Action::MarkBlocked(c) => {
                 self.executor.block(c);
-                self.to_planner(PlannerMsg::Block(c));
+                self.send_planner(PlannerMsg::Block(c));
             }
-            Action::Unblock(c) => self.to_planner(PlannerMsg::Unblock(c)),
+            Action::Unblock(c) => self.send_planner(PlannerMsg::Unblock(c)),
             Action::Replan => {
                 self.replans += 1;
                 self.request_plan(now, true);
@@ -136,7 +144,7 @@ impl Controller {
         }
     }
 
-    fn to_planner(&mut self, m: PlannerMsg) {
+    fn send_planner(&mut self, m: PlannerMsg) {
         if self.links.planner.try_send(m).is_err() {
             self.dropped.planner += 1;
         }
