@@ -453,3 +453,23 @@ fn the_well_formedness_check_can_fail() {
     assert!(well_formed("<svg></svg><svg></svg>").is_err());
     assert!(well_formed("<svg><text>x</text>").is_err());
 }
+
+#[test]
+fn an_unusable_output_directory_is_refused_naming_it() {
+    let file =
+        std::env::temp_dir().join(format!("apprentice-sim-test-{}-file", std::process::id()));
+    std::fs::write(&file, "not a directory").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_apprentice"))
+        .args(["sim", "--out"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_file(&file);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(&*file.to_string_lossy()) && err.contains("--out"),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty());
+}

@@ -5,7 +5,8 @@
 //! serial captures and `summary.json` into `--out`.
 //!
 //! Exit status: 0 when every phase completed and every run reached the goal; 1 when a phase
-//! failed (the message says which; what was produced is still written).
+//! failed (the message says which; what was produced is still written); 2 when `--out` cannot
+//! be used.
 
 use apprentice::config::{LogTarget, LoggingConfig};
 use apprentice::sim::{self, SimOptions};
@@ -15,7 +16,7 @@ use std::process::ExitCode;
 
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "Exit status: 0 all phases completed and every run reached the goal, 1 a phase failed."
+    after_help = "Exit status: 0 all phases completed and every run reached the goal, 1 a phase failed, 2 --out unusable."
 )]
 pub struct Args {
     /// Where to write the demonstration, model, plots, captures and summary.
@@ -37,6 +38,14 @@ pub fn run(args: Args) -> ExitCode {
         target: LogTarget::Stderr,
     };
     let _ = apprentice::daemon::logging::init(&logging);
+    // An unusable output directory is bad input, found before anything starts.
+    if let Err(e) = std::fs::create_dir_all(&args.out) {
+        eprintln!(
+            "apprentice sim: --out {}: cannot create the output directory: {e}",
+            args.out.display()
+        );
+        return ExitCode::from(super::exit::BAD_INPUT);
+    }
     let opts = SimOptions {
         out: args.out,
         seed: args.seed,

@@ -15,6 +15,32 @@ use super::summary::{CellPair, Learned, Summary};
 pub const DEMONSTRATION: &str = "demonstration.csv";
 pub const MODEL: &str = "model.json";
 
+/// Every file name a run writes (the captures are replaced by hw-mocks itself).
+pub const WRITTEN: [&str; 9] = [
+    DEMONSTRATION,
+    MODEL,
+    "reward.svg",
+    "policy.svg",
+    "policy-blocked.svg",
+    "route-taught.svg",
+    "route-detour.svg",
+    "route-other-start.svg",
+    "summary.json",
+];
+
+/// Removes what an earlier run left in `out` under the names this one writes (nothing else).
+pub fn remove_previous(out: &Path) -> Result<(), String> {
+    for name in WRITTEN {
+        let p = out.join(name);
+        match std::fs::remove_file(&p) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(format!("cannot remove the old {}: {e}", p.display())),
+        }
+    }
+    Ok(())
+}
+
 pub fn load_model(path: &Path) -> Result<Model, String> {
     Model::load(path).map_err(|e| format!("the daemon's model: {e}"))
 }

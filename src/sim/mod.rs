@@ -85,6 +85,8 @@ pub fn run(opts: &SimOptions, progress: &mut dyn FnMut(&str)) -> Result<Summary,
             opts.out.display()
         )
     })?;
+    // A previous run's files must not pass for this run's if it fails early.
+    artifacts::remove_previous(&opts.out)?;
     let state = TempDir::new("apprentice-sim-state")?;
 
     let route = route::default_route();
@@ -157,7 +159,7 @@ pub fn run(opts: &SimOptions, progress: &mut dyn FnMut(&str)) -> Result<Summary,
     };
     let corner = route::corners(&route).get(1).copied().unwrap_or(route[1]);
     let result = script(
-        &sim, &mut op, &grid, &route, corner, &daemon, opts, &mut s, progress,
+        &sim, &mut op, &grid, &route, corner, &daemon, &mut s, progress,
     );
     if let Err(e) = &result {
         progress(&format!("sim: FAILED: {e}"));
@@ -165,15 +167,17 @@ pub fn run(opts: &SimOptions, progress: &mut dyn FnMut(&str)) -> Result<Summary,
     }
     s.sim_s = sim.clock().now().as_secs_f64();
 
-    // Stop the world where the script ended (captures end there), then the daemon.
+    // The daemon stops first, as on SIGTERM (its last frame stops the base; the world, held
+    // where the script ended, still has the ports open, so this is not a lost device), then
+    // the world: the captures end there.
     drop(op);
-    let report = sim.shutdown();
     daemon.request_stop();
     if let Err(e) = daemon.join()
         && s.error.is_none()
     {
         s.error = Some(format!("the daemon stopped with an error: {e}"));
     }
+    let report = sim.shutdown();
     match report {
         Ok(r) => {
             for e in &r.errors {
@@ -233,7 +237,6 @@ fn script(
     route: &[Cell],
     corner: Cell,
     daemon: &Daemon,
-    opts: &SimOptions,
     s: &mut Summary,
     progress: &mut dyn FnMut(&str),
 ) -> Result<(), String> {
@@ -403,7 +406,6 @@ fn script(
         s.runs.push(run);
         outcome?;
     }
-    let _ = opts;
     Ok(())
 }
 
