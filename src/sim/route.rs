@@ -108,6 +108,7 @@ mod tests {
             corners(&r),
             vec![Cell::new(5, 1), Cell::new(5, 4), Cell::new(8, 4)]
         );
-        assert_eq!(r.len(), 5 + 3 + 3 + 4 + 1);
+        // 5 cells along row 1, then 3 + 3 + 4 more.
+        assert_eq!(r.len(), 5 + 3 + 3 + 4);
     }
 }
