@@ -12,8 +12,6 @@ pub mod sim;
 pub mod teleop;
 
 /// Exit codes shared by the commands (DESIGN.md contracts).
-// `learn`/`plan` (branch `learn`) use NOT_REPRODUCED/UNREACHABLE; unused until they merge.
-#[allow(dead_code)]
 pub mod exit {
     /// `ctl`: the daemon refused the request (its answer says why).
     pub const REJECTED: u8 = 1;
