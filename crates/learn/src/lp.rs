@@ -25,7 +25,12 @@ fn profile(attempt: usize) -> Result<clarabel::solver::DefaultSettings<f64>, LpE
         .tol_gap_rel(1e-7)
         .tol_feas(1e-7);
     match attempt {
-        0 => {}
+        0 => {
+            // Iterative refinement of every KKT solve costs about 40 % of the time on the
+            // learner's programs and buys digits it does not need (it verifies every answer
+            // by planning). If the solver stalls without it, the profiles below have it.
+            b.iterative_refinement_enable(false);
+        }
         1 => {
             b.max_step_fraction(0.9)
                 .static_regularization_constant(1e-7)
