@@ -85,6 +85,11 @@ const DETOUR_WEIGHT: f64 = 25.0;
 /// Scenarios checked at most (blocked steps; beyond, corners and evenly spaced steps).
 const MAX_SCENARIOS: usize = 24;
 
+/// Worst join excess (extra moves over a shortest way onto the route) beyond which an order
+/// is given up after one shaping round when a higher one may still be tried: three times what
+/// counts as joining quickly.
+const HOPELESS_EXCESS: u32 = 3 * super::quality::JOIN_SLACK;
+
 /// Extra weight on the shaping rows of a cell that never reaches the destination.
 const IMPROPER_WEIGHT: f64 = 10.0;
 
@@ -223,6 +228,12 @@ struct Behaviour {
     improper: Vec<usize>,
     /// Off-route cells whose move does not bring them closer to the route, with that move.
     astray: Vec<(usize, Move)>,
+    /// Off-route cells that join the route more than `JOIN_SLACK` moves later than a shortest
+    /// way would (or never): what [`Quality::behaves`](super::quality::Quality::behaves)
+    /// forbids, so it ranks right after cells that never arrive.
+    slow: usize,
+    /// The largest number of extra moves, over a shortest way, before joining the route.
+    excess_max: u32,
     /// Scenarios whose blocked plan leaves the virtual route: `(scenario, position, move)`,
     /// and how many of those never reach the destination.
     deviations: Vec<(usize, usize, Move)>,
@@ -230,16 +241,17 @@ struct Behaviour {
 }
 
 impl Behaviour {
-    fn key(&self) -> (usize, usize, usize) {
+    fn key(&self) -> (usize, usize, usize, usize) {
         (
             self.improper.len(),
+            self.slow,
             self.stuck,
             self.astray.len() + self.deviations.len(),
         )
     }
 
     fn ideal(&self) -> bool {
-        self.key() == (0, 0, 0)
+        self.key() == (0, 0, 0, 0)
     }
 }
 
@@ -337,12 +349,14 @@ impl<'p, 'a> Learner<'p, 'a> {
     }
 
     /// Learns at one order (one reward space). `known` says a basis contained in this one
-    /// already reproduced the route, so realisability needs no proof.
+    /// already reproduced the route, so realisability needs no proof; `more` that a larger
+    /// basis will be tried if this one's reward does not behave.
     pub fn run(
         &mut self,
         space: &RewardSpace,
         order: Option<u32>,
         known: bool,
+        more: bool,
         progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
     ) -> Result<OrderResult, LearnError> {
         let p = self.problem;
@@ -480,6 +494,16 @@ impl<'p, 'a> Learner<'p, 'a> {
             if behaviour.ideal() || stale >= 2 {
                 break;
             }
+            // A basis whose best reward so far has every cell arriving but some joining far
+            // later than a shortest way does not get there by further rounds (they refine
+            // detours and single cells, not the reward's shape): leave it to the next order.
+            if more
+                && best
+                    .as_ref()
+                    .is_some_and(|b| b.1.improper.is_empty() && b.1.excess_max > HOPELESS_EXCESS)
+            {
+                break;
+            }
             // Where a cell goes astray, its soft row for that move also gets the path the cell
             // actually takes; cells that never arrive weigh more.
             for &s in &behaviour.improper {
@@ -547,8 +571,10 @@ impl<'p, 'a> Learner<'p, 'a> {
         weight: &[f64],
         mode: Mode,
     ) -> Result<Solved, LearnError> {
+        if dense_suits(space) {
+            return self.solve_dense(space, rows, weight, mode);
+        }
         let p = self.problem;
-        let d = space.dim();
         let mut b = Builder::new(p, space, mode);
         let mut xi_of: HashMap<usize, usize> = HashMap::new();
         let mut terms: Vec<(usize, f64)> = Vec::new();
@@ -607,7 +633,104 @@ impl<'p, 'a> Learner<'p, 'a> {
             }
         }
         let margin_var = b.margin;
-        let lp = b.lp;
+        self.finish(b.lp, space.dim(), margin_var, mode)
+    }
+
+    /// The same program with every row written out over the coefficients alone: the values
+    /// of target paths and virtual routes are dense feature sums `F·α`, computed once per
+    /// solve. For a basis of a few dozen functions this is far cheaper for the interior-point
+    /// method than value variables: its factorisation has one small dense block (the
+    /// coefficients) instead of fill spreading through value chains across the grid.
+    fn solve_dense(
+        &mut self,
+        space: &RewardSpace,
+        rows: &[Row],
+        weight: &[f64],
+        mode: Mode,
+    ) -> Result<Solved, LearnError> {
+        let p = self.problem;
+        let d = space.dim();
+        let (mut lp, margin_var) = base_program(p, d, mode);
+        let tree = tree_features(p, space);
+        let mut scn: Vec<Option<Vec<f64>>> = vec![None; self.scenarios.len()];
+        let mut g = vec![0.0; d];
+        let mut terms: Vec<(usize, f64)> = Vec::with_capacity(d + 2);
+        let mut xi_of: HashMap<usize, usize> = HashMap::new();
+        let mut xi_scn: HashMap<usize, usize> = HashMap::new();
+        for row in rows {
+            if row.kind != RowKind::Hard && mode == Mode::Margin {
+                continue;
+            }
+            let c = &row.cond;
+            g.iter_mut().for_each(|x| *x = 0.0);
+            if space.kind() == RewardKind::Directional {
+                space.for_each_move(c.s, c.alt, |k, v| g[k] += v);
+                space.for_each_move(c.s, c.best, |k, v| g[k] -= v);
+            }
+            let gamma = p.gamma;
+            match (&row.path, row.kind) {
+                (_, RowKind::DetourBack { scn: i, pos }) => {
+                    let f =
+                        scenario_features(p, space, &self.scenarios, &mut scn, &tree, i, pos - 1);
+                    axpy(&mut g, gamma, f);
+                }
+                (None, _) => axpy(&mut g, gamma, &tree[c.target * d..(c.target + 1) * d]),
+                (Some(f), _) => f.terms().for_each(|(k, v)| g[k] += gamma * v),
+            }
+            let via = match row.kind {
+                RowKind::Detour { scn: i, pos } => {
+                    scenario_features(p, space, &self.scenarios, &mut scn, &tree, i, pos)
+                }
+                RowKind::DetourBack { scn: i, pos } => {
+                    scenario_features(p, space, &self.scenarios, &mut scn, &tree, i, pos + 1)
+                }
+                _ => &tree[c.via * d..(c.via + 1) * d],
+            };
+            axpy(&mut g, -gamma, via);
+            terms.clear();
+            terms.extend(
+                g.iter()
+                    .enumerate()
+                    .filter(|(_, v)| **v != 0.0)
+                    .map(|(k, v)| (k, *v)),
+            );
+            let xi = match row.kind {
+                RowKind::Hard => None,
+                RowKind::Soft => Some(*xi_of.entry(c.s).or_insert_with(|| {
+                    let v = lp.var(weight[c.s]);
+                    lp.bound(v, 0.0, f64::INFINITY);
+                    v
+                })),
+                RowKind::Detour { scn, .. } | RowKind::DetourBack { scn, .. } => {
+                    Some(*xi_scn.entry(scn).or_insert_with(|| {
+                        let v = lp.var(DETOUR_WEIGHT);
+                        lp.bound(v, 0.0, f64::INFINITY);
+                        v
+                    }))
+                }
+            };
+            if let Some(xi) = xi {
+                terms.push((xi, -1.0));
+            }
+            match margin_var {
+                Some(t) => {
+                    terms.push((t, 1.0));
+                    lp.le(terms.iter().copied(), 0.0);
+                }
+                None => lp.le(terms.iter().copied(), -1.0),
+            }
+        }
+        self.finish(lp, d, margin_var, mode)
+    }
+
+    /// Solves a built program and reads the coefficients (and the margin) off it.
+    fn finish(
+        &mut self,
+        lp: Lp,
+        d: usize,
+        margin_var: Option<usize>,
+        mode: Mode,
+    ) -> Result<Solved, LearnError> {
         let t0 = self.timer.now();
         let sol = lp.solve();
         self.work.solves += 1;
@@ -789,9 +912,12 @@ impl<'p, 'a> Learner<'p, 'a> {
         let mut reach = Vec::new();
         self.planner.reaches_goal(&mut reach);
         let pol = self.planner.policy();
+        let joins = super::quality::join_steps(pol, &p.nbr, p.route);
         let mut b = Behaviour {
             improper: Vec::new(),
             astray: Vec::new(),
+            slow: 0,
+            excess_max: 0,
             deviations: Vec::new(),
             stuck: 0,
         };
@@ -802,6 +928,12 @@ impl<'p, 'a> Learner<'p, 'a> {
             }
             if !reach[s] {
                 b.improper.push(s);
+            }
+            if joins[s].is_none_or(|k| k > d + super::quality::JOIN_SLACK) {
+                b.slow += 1;
+            }
+            if let Some(k) = joins[s] {
+                b.excess_max = b.excess_max.max(k.saturating_sub(d));
             }
             if let Some(m) = Move::from_index(pol[s] as usize) {
                 let t = p.nbr[s][m.index()];
@@ -863,6 +995,120 @@ struct Builder<'b, 'a> {
     /// Factored Legendre rewards `U_{block,i,row}`.
     u: HashMap<(usize, usize, usize), usize>,
     chain: Vec<usize>,
+}
+
+/// Largest number of coefficients written out densely in every row (see
+/// [`Learner::solve_dense`]); beyond, value variables keep the program sparse.
+const DENSE_MAX: usize = 400;
+
+fn dense_suits(space: &RewardSpace) -> bool {
+    space.basis().kind() == BasisKind::Legendre && space.dim() <= DENSE_MAX
+}
+
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (y, x) in y.iter_mut().zip(x) {
+        *y += a * x;
+    }
+}
+
+/// The coefficients (and the margin or `‖α‖₁` variables) of a program, without its rows.
+fn base_program(p: &Problem, d: usize, mode: Mode) -> (Lp, Option<usize>) {
+    let mut lp = Lp::new();
+    lp.vars(d, 0.0);
+    let margin = match mode {
+        Mode::Margin => {
+            for k in 0..d {
+                lp.bound(k, -1.0, 1.0);
+            }
+            let t = lp.var(-1.0);
+            // Bounded anyway by the box; the cap only keeps a route without any alternative
+            // move (a corridor) from making the program unbounded.
+            lp.le([(t, 1.0)], 1.0 / (1.0 - p.gamma));
+            Some(t)
+        }
+        Mode::Shape(limit) => {
+            let a0 = lp.vars(d, LAMBDA);
+            for k in 0..d {
+                lp.bound(k, -limit, limit);
+                lp.le([(k, 1.0), (a0 + k, -1.0)], 0.0);
+                lp.le([(k, -1.0), (a0 + k, -1.0)], 0.0);
+            }
+            None
+        }
+    };
+    (lp, margin)
+}
+
+/// Per cell index, `d` entries: the discounted feature sum of the target path from it
+/// (zero where the cell has none), so its value is `F·α`.
+fn tree_features(p: &Problem, space: &RewardSpace) -> Vec<f64> {
+    let d = space.dim();
+    let mut f = vec![0.0; p.grid.len() * d];
+    for &s in &p.order {
+        let (head, rest) = f.split_at_mut(s * d);
+        let fs = &mut rest[..d];
+        if s == p.goal {
+            let w = 1.0 / (1.0 - p.gamma);
+            space.for_each_stay(s, |k, v| fs[k] += w * v);
+            continue;
+        }
+        let (Some(t), Some(m)) = (p.succ(s), Move::from_index(p.tree[s] as usize)) else {
+            continue;
+        };
+        space.for_each_move(s, m, |k, v| fs[k] += v);
+        // `order` puts every cell after its successor, which is therefore final; it is a
+        // different cell (a move changes the cell), before or after `s` in memory.
+        let ft = if t < s {
+            &head[t * d..(t + 1) * d]
+        } else {
+            let off = (t - s) * d;
+            let (fs, tail) = rest.split_at_mut(off);
+            axpy(&mut fs[..d], p.gamma, &tail[..d]);
+            continue;
+        };
+        axpy(fs, p.gamma, ft);
+    }
+    f
+}
+
+/// The feature sum of scenario `i`'s virtual route from position `pos` (the target path of
+/// the cell from the rejoin on), computed for the whole scenario on first use.
+fn scenario_features<'f>(
+    p: &Problem,
+    space: &RewardSpace,
+    scenarios: &[Scenario],
+    cache: &'f mut [Option<Vec<f64>>],
+    tree: &'f [f64],
+    i: usize,
+    pos: usize,
+) -> &'f [f64] {
+    let d = space.dim();
+    let sc = &scenarios[i];
+    if pos >= sc.rejoin {
+        let c = sc.cells[pos.min(sc.cells.len() - 1)];
+        return &tree[c * d..(c + 1) * d];
+    }
+    let f = cache[i].get_or_insert_with(|| {
+        let mut f = vec![0.0; sc.rejoin * d];
+        let r = sc.cells[sc.rejoin];
+        let mut next: Vec<f64> = tree[r * d..(r + 1) * d].to_vec();
+        for q in (0..sc.rejoin).rev() {
+            let (x, y) = (sc.cells[q], sc.cells[q + 1]);
+            let fq = &mut f[q * d..(q + 1) * d];
+            if let Some(m) = p
+                .grid
+                .cell(x)
+                .zip(p.grid.cell(y))
+                .and_then(|(a, b)| a.move_to(b))
+            {
+                space.for_each_move(x, m, |k, v| fq[k] += v);
+            }
+            axpy(fq, p.gamma, &next);
+            next.copy_from_slice(fq);
+        }
+        f
+    });
+    &f[pos * d..(pos + 1) * d]
 }
 
 impl<'b, 'a> Builder<'b, 'a> {

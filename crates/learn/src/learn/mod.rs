@@ -285,7 +285,7 @@ pub fn learn(
             let mut lowest: Option<(Option<u32>, RewardSpace, exact::OrderResult, Quality)> = None;
             let mut chosen: Option<(Option<u32>, RewardSpace, exact::OrderResult, Quality)> = None;
             let mut extra = 0;
-            for &order in orders {
+            for (i, &order) in orders.iter().enumerate() {
                 if lowest.is_some() {
                     if extra >= opts.extra_orders {
                         break;
@@ -295,7 +295,9 @@ pub fn learn(
                 let space = space_for(order);
                 tried.extend(order);
                 let known = lowest.is_some() && opts.basis == BasisKind::Legendre;
-                let r = learner.run(&space, order, known, progress)?;
+                // Another order may still be tried after this one if it does not behave.
+                let more = i + 1 < orders.len() && extra < opts.extra_orders;
+                let r = learner.run(&space, order, known, more, progress)?;
                 rounds += r.rounds;
                 if !r.reproduces {
                     if lowest.is_none() {

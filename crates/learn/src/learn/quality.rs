@@ -119,7 +119,7 @@ pub fn route_margin(planner: &Planner, route: &Route) -> f64 {
 }
 
 /// Per cell index: moves under `policy` until the first route cell (`None`: never).
-fn join_steps(policy: &[u8], nbr: &[[u32; 4]], route: &Route) -> Vec<Option<u32>> {
+pub(crate) fn join_steps(policy: &[u8], nbr: &[[u32; 4]], route: &Route) -> Vec<Option<u32>> {
     let n = policy.len();
     // 0 unknown, 1 on the current walk, 2 resolved.
     let mut state = vec![0u8; n];
