@@ -1404,3 +1404,36 @@ fn initial_shape_cells(p: &Problem) -> Vec<usize> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::grid::Grid;
+    use crate::learn::{LearnOptions, learn};
+    use crate::rng::SplitMix64;
+    use crate::route::Route;
+    use crate::synth;
+    use std::ops::ControlFlow;
+
+    /// Routes of the behaviour property test's generator on which intermediate versions of
+    /// the shaping loop kept a reward that joins the route slowly (it preferred fewer astray
+    /// moves to joining within `JOIN_SLACK`, or gave up an order too early).
+    #[test]
+    fn routes_that_once_joined_slowly_behave() {
+        for seed in [
+            15_105_173_091_006_044_992_u64,
+            1_456_069_854_528_987_324,
+            16_033_484_981_478_022_694,
+        ] {
+            let mut rng = SplitMix64::new(seed);
+            let g = Grid::unit(5 + rng.below(4) as u32, 5 + rng.below(4) as u32).unwrap();
+            let cells = synth::random_route(&g, 4 + rng.below(16) as usize, &mut rng);
+            let route = Route::new(&g, cells).unwrap();
+            let l = learn(&g, &route, &LearnOptions::default(), &mut |_| {
+                ControlFlow::Continue(())
+            })
+            .unwrap();
+            let q = &l.summary.quality;
+            assert!(q.behaves(), "seed {seed}: {q:?}, route {:?}", route.cells());
+        }
+    }
+}
