@@ -32,10 +32,14 @@
 //! route a ridge, falling away from it) makes a detour round a blocked route cell rejoin as
 //! early as it can. The route rows stay hard and the result is verified by planning.
 //!
-//! **Sparse programs.** The value of a target path is an LP variable `v_s` tied to its
-//! successor, `v_s = R(s, π(s)) + γ v_{π(s)}` (the target policy is a tree into the
-//! destination), so a route or shaping row valued by target paths has three entries, and the
-//! dense `R(s, ·) = ψ(s, ·)·α` appears once per cell instead of once per row.
+//! **How the programs are written.** With a Legendre basis (at most `DENSE_MAX`
+//! coefficients) every row is written over `α` alone: the value of a target path is its dense
+//! discounted feature sum `F·α`, computed once per solve along the tree (`tree_features`).
+//! The interior-point factorisation then has one small dense block, the coefficients. With
+//! the indicator basis (one coefficient per cell) that block would be the whole grid, so there
+//! the value of a target path is an LP variable `v_s` tied to its successor,
+//! `v_s = R(s, π(s)) + γ v_{π(s)}` (the target policy is a tree into the destination): a row
+//! valued by target paths has three entries, and `R(s, ·) = ψ(s, ·)·α` appears once per cell.
 //!
 //! The coefficients are stored scaled to `|α| ≤ 1` (a positive scale changes no policy).
 
