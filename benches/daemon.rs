@@ -205,8 +205,47 @@ fn record(line: String) {
     }
 }
 
+/// The bench thread plays the Kobuki, whose frames come from hardware on its own clock: it
+/// runs SCHED_FIFO above the daemon's control thread where the system allows it, so what is
+/// measured is the daemon, not the bench's own wake-ups on a busy machine.
+struct AsTheBase {
+    fifo: bool,
+}
+
+impl AsTheBase {
+    fn new() -> AsTheBase {
+        let fifo = apprentice::daemon::realtime::set_fifo(
+            apprentice::daemon::realtime::CONTROL_PRIORITY + 1,
+        )
+        .is_ok();
+        AsTheBase { fifo }
+    }
+
+    fn note(&self) -> &'static str {
+        if self.fifo {
+            "bench and control thread SCHED_FIFO"
+        } else {
+            "no SCHED_FIFO allowed: normal priority"
+        }
+    }
+}
+
+impl Drop for AsTheBase {
+    fn drop(&mut self) {
+        if self.fifo {
+            // SAFETY: back to the normal policy for this thread (children inherit it).
+            unsafe {
+                let p = libc::sched_param { sched_priority: 0 };
+                libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_OTHER, &p);
+            }
+        }
+    }
+}
+
 fn latency(c: &mut Criterion) {
     let mut d = PtyDaemon::start("lat");
+    // After the daemon's threads are started: they must not inherit the policy.
+    let base = AsTheBase::new();
     c.bench_function("feedback → Base Control over a pty (round trip)", |b| {
         b.iter_custom(|n| (0..n).map(|_| d.exchange()).sum())
     });
@@ -218,7 +257,8 @@ fn latency(c: &mut Criterion) {
     }
     let (p50, p99, max) = percentiles(v);
     record(format!(
-        "feedback→command latency over a pty, 2000 frames: p50 {p50:.0} µs, p99 {p99:.0} µs, max {max:.0} µs"
+        "feedback→command latency over a pty, 2000 frames ({}): p50 {p50:.0} µs, p99 {p99:.0} µs, max {max:.0} µs",
+        base.note()
     ));
 }
 
@@ -263,6 +303,7 @@ fn jitter(_c: &mut Criterion) {
     let mut d = PtyDaemon::start("jit");
     let stop = Arc::new(AtomicBool::new(false));
     let learner = learn_30x30_until(stop.clone());
+    let base = AsTheBase::new();
     let period = Duration::from_millis(20);
     let start = Instant::now() + period;
     let mut latencies = Vec::with_capacity(500);
@@ -291,10 +332,11 @@ fn jitter(_c: &mut Criterion) {
     let (l50, l99, lmax) = percentiles(latencies);
     let (p50, p99, max) = percentiles(dev);
     record(format!(
-        "while learning a 30×30 route ({runs} runs finished, {:.0} ms each), 500 frames at 20 ms: \
+        "while learning a 30×30 route ({runs} runs finished, {:.0} ms each), 500 frames at 20 ms ({}): \
          control-period jitter p50 {p50:.0} µs, p99 {p99:.0} µs, max {max:.0} µs; \
          feedback→command latency p50 {l50:.0} µs, p99 {l99:.0} µs, max {lmax:.0} µs",
-        took.as_secs_f64() * 1e3
+        took.as_secs_f64() * 1e3,
+        base.note()
     ));
 }
 
@@ -374,12 +416,24 @@ fn driving_cpu_and_memory(_c: &mut Criterion) {
         .collect();
     let file = dir.join("apprentice.toml");
     std::fs::write(&file, toml::to_string(&c).unwrap()).unwrap();
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_apprentice"))
-        .args(["run", "--no-realtime", "--config"])
-        .arg(&file)
-        .env("RUST_LOG", "error")
-        .spawn()
-        .unwrap();
+    /// Kills the daemon when the bench ends, whatever happens.
+    struct Reap(std::process::Child);
+    impl Drop for Reap {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let mut child = Reap(
+        std::process::Command::new(env!("CARGO_BIN_EXE_apprentice"))
+            .args(["run", "--no-realtime", "--config"])
+            .arg(&file)
+            .env("RUST_LOG", "error")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
     let node = ClientNode::new(&ipc, "apprentice-bench").unwrap();
     let control = node.control(Duration::from_secs(15)).unwrap();
     let mut watch = node.watch(Duration::from_secs(15)).unwrap();
@@ -404,7 +458,7 @@ fn driving_cpu_and_memory(_c: &mut Criterion) {
         .request(&Request::Auto, Duration::from_secs(5))
         .unwrap();
     assert_eq!(r.error, None, "{r:?}");
-    let pid = child.id();
+    let pid = child.0.id();
     // SAFETY: sysconf has no preconditions.
     let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
     std::thread::sleep(Duration::from_millis(500));
@@ -425,7 +479,7 @@ fn driving_cpu_and_memory(_c: &mut Criterion) {
     ));
     // SAFETY: kill(2) on our own child.
     unsafe { libc::kill(pid as i32, libc::SIGTERM) };
-    let _ = child.wait();
+    let _ = child.0.wait();
     drop(sim);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -430,8 +430,12 @@ impl Controller {
     /// status); the shell wakes up then at the latest.
     pub fn next_deadline(&self, now: Duration) -> Duration {
         let mut t = self.next_status.max(now);
+        // While the base streams, StarGazer bytes and timeouts are handled after its frames
+        // (every 20 ms, well within the session's 40 ms pacing): a session deadline here would
+        // only make the loop spin until the next frame.
         if let Some(d) = self.session.next_deadline()
             && self.stargazer.connected
+            && !self.kobuki_streaming()
         {
             t = t.min(d.max(now));
         }
