@@ -321,13 +321,7 @@ fn jitter(_c: &mut Criterion) {
     // next. (Measured this way, the bench's own wake-up jitter does not count.)
     let dev: Vec<Duration> = latencies
         .windows(2)
-        .map(|w| {
-            if w[1] > w[0] {
-                w[1] - w[0]
-            } else {
-                w[0] - w[1]
-            }
-        })
+        .map(|w| w[1].abs_diff(w[0]))
         .collect();
     let (l50, l99, lmax) = percentiles(latencies);
     let (p50, p99, max) = percentiles(dev);
