@@ -128,8 +128,8 @@ impl PtyDaemon {
             IpcSettings::isolated(tag),
         );
         let mut opts = DaemonOptions::new(c, Arc::new(MonotonicClock::new()));
-        // SCHED_FIFO and mlockall where the system allows them, as on the robot.
-        opts.realtime = true;
+        // SCHED_FIFO and mlockall as on the robot, with APPRENTICE_BENCH_FIFO=1.
+        opts.realtime = std::env::var_os("APPRENTICE_BENCH_FIFO").is_some_and(|v| v == "1");
         let daemon = Daemon::start(opts).unwrap();
         // The control thread opens the ports at once.
         std::thread::sleep(Duration::from_millis(300));
@@ -213,11 +213,15 @@ struct AsTheBase {
 }
 
 impl AsTheBase {
+    /// Only with `APPRENTICE_BENCH_FIFO=1`: on a loaded machine the pseudo-terminal's data is
+    /// moved by kernel workers at normal priority, and FIFO threads waiting on it measure that.
     fn new() -> AsTheBase {
-        let fifo = apprentice::daemon::realtime::set_fifo(
-            apprentice::daemon::realtime::CONTROL_PRIORITY + 1,
-        )
-        .is_ok();
+        let wanted = std::env::var_os("APPRENTICE_BENCH_FIFO").is_some_and(|v| v == "1");
+        let fifo = wanted
+            && apprentice::daemon::realtime::set_fifo(
+                apprentice::daemon::realtime::CONTROL_PRIORITY + 1,
+            )
+            .is_ok();
         AsTheBase { fifo }
     }
 
@@ -225,7 +229,7 @@ impl AsTheBase {
         if self.fifo {
             "bench and control thread SCHED_FIFO"
         } else {
-            "no SCHED_FIFO allowed: normal priority"
+            "normal priority"
         }
     }
 }
@@ -319,10 +323,7 @@ fn jitter(_c: &mut Criterion) {
     // The base's frames come on its own clock, exactly every 20 ms; the daemon's command
     // period then deviates from 20 ms by the change of its response time from one frame to the
     // next. (Measured this way, the bench's own wake-up jitter does not count.)
-    let dev: Vec<Duration> = latencies
-        .windows(2)
-        .map(|w| w[1].abs_diff(w[0]))
-        .collect();
+    let dev: Vec<Duration> = latencies.windows(2).map(|w| w[1].abs_diff(w[0])).collect();
     let (l50, l99, lmax) = percentiles(latencies);
     let (p50, p99, max) = percentiles(dev);
     record(format!(
