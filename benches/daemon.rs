@@ -128,8 +128,8 @@ impl PtyDaemon {
             IpcSettings::isolated(tag),
         );
         let mut opts = DaemonOptions::new(c, Arc::new(MonotonicClock::new()));
-        // SCHED_FIFO and mlockall where the system allows them, as on the robot.
-        opts.realtime = true;
+        // SCHED_FIFO and mlockall as on the robot, with APPRENTICE_BENCH_FIFO=1.
+        opts.realtime = std::env::var_os("APPRENTICE_BENCH_FIFO").is_some_and(|v| v == "1");
         let daemon = Daemon::start(opts).unwrap();
         // The control thread opens the ports at once.
         std::thread::sleep(Duration::from_millis(300));
@@ -205,8 +205,51 @@ fn record(line: String) {
     }
 }
 
+/// The bench thread plays the Kobuki, whose frames come from hardware on its own clock: it
+/// runs SCHED_FIFO above the daemon's control thread where the system allows it, so what is
+/// measured is the daemon, not the bench's own wake-ups on a busy machine.
+struct AsTheBase {
+    fifo: bool,
+}
+
+impl AsTheBase {
+    /// Only with `APPRENTICE_BENCH_FIFO=1`: on a loaded machine the pseudo-terminal's data is
+    /// moved by kernel workers at normal priority, and FIFO threads waiting on it measure that.
+    fn new() -> AsTheBase {
+        let wanted = std::env::var_os("APPRENTICE_BENCH_FIFO").is_some_and(|v| v == "1");
+        let fifo = wanted
+            && apprentice::daemon::realtime::set_fifo(
+                apprentice::daemon::realtime::CONTROL_PRIORITY + 1,
+            )
+            .is_ok();
+        AsTheBase { fifo }
+    }
+
+    fn note(&self) -> &'static str {
+        if self.fifo {
+            "bench and control thread SCHED_FIFO"
+        } else {
+            "normal priority"
+        }
+    }
+}
+
+impl Drop for AsTheBase {
+    fn drop(&mut self) {
+        if self.fifo {
+            // SAFETY: back to the normal policy for this thread (children inherit it).
+            unsafe {
+                let p = libc::sched_param { sched_priority: 0 };
+                libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_OTHER, &p);
+            }
+        }
+    }
+}
+
 fn latency(c: &mut Criterion) {
     let mut d = PtyDaemon::start("lat");
+    // After the daemon's threads are started: they must not inherit the policy.
+    let base = AsTheBase::new();
     c.bench_function("feedback → Base Control over a pty (round trip)", |b| {
         b.iter_custom(|n| (0..n).map(|_| d.exchange()).sum())
     });
@@ -218,7 +261,8 @@ fn latency(c: &mut Criterion) {
     }
     let (p50, p99, max) = percentiles(v);
     record(format!(
-        "feedback→command latency over a pty, 2000 frames: p50 {p50:.0} µs, p99 {p99:.0} µs, max {max:.0} µs"
+        "feedback→command latency over a pty, 2000 frames ({}): p50 {p50:.0} µs, p99 {p99:.0} µs, max {max:.0} µs",
+        base.note()
     ));
 }
 
@@ -263,6 +307,7 @@ fn jitter(_c: &mut Criterion) {
     let mut d = PtyDaemon::start("jit");
     let stop = Arc::new(AtomicBool::new(false));
     let learner = learn_30x30_until(stop.clone());
+    let base = AsTheBase::new();
     let period = Duration::from_millis(20);
     let start = Instant::now() + period;
     let mut latencies = Vec::with_capacity(500);
@@ -278,23 +323,15 @@ fn jitter(_c: &mut Criterion) {
     // The base's frames come on its own clock, exactly every 20 ms; the daemon's command
     // period then deviates from 20 ms by the change of its response time from one frame to the
     // next. (Measured this way, the bench's own wake-up jitter does not count.)
-    let dev: Vec<Duration> = latencies
-        .windows(2)
-        .map(|w| {
-            if w[1] > w[0] {
-                w[1] - w[0]
-            } else {
-                w[0] - w[1]
-            }
-        })
-        .collect();
+    let dev: Vec<Duration> = latencies.windows(2).map(|w| w[1].abs_diff(w[0])).collect();
     let (l50, l99, lmax) = percentiles(latencies);
     let (p50, p99, max) = percentiles(dev);
     record(format!(
-        "while learning a 30×30 route ({runs} runs finished, {:.0} ms each), 500 frames at 20 ms: \
+        "while learning a 30×30 route ({runs} runs finished, {:.0} ms each), 500 frames at 20 ms ({}): \
          control-period jitter p50 {p50:.0} µs, p99 {p99:.0} µs, max {max:.0} µs; \
          feedback→command latency p50 {l50:.0} µs, p99 {l99:.0} µs, max {lmax:.0} µs",
-        took.as_secs_f64() * 1e3
+        took.as_secs_f64() * 1e3,
+        base.note()
     ));
 }
 
@@ -374,12 +411,24 @@ fn driving_cpu_and_memory(_c: &mut Criterion) {
         .collect();
     let file = dir.join("apprentice.toml");
     std::fs::write(&file, toml::to_string(&c).unwrap()).unwrap();
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_apprentice"))
-        .args(["run", "--no-realtime", "--config"])
-        .arg(&file)
-        .env("RUST_LOG", "error")
-        .spawn()
-        .unwrap();
+    /// Kills the daemon when the bench ends, whatever happens.
+    struct Reap(std::process::Child);
+    impl Drop for Reap {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let mut child = Reap(
+        std::process::Command::new(env!("CARGO_BIN_EXE_apprentice"))
+            .args(["run", "--no-realtime", "--config"])
+            .arg(&file)
+            .env("RUST_LOG", "error")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
     let node = ClientNode::new(&ipc, "apprentice-bench").unwrap();
     let control = node.control(Duration::from_secs(15)).unwrap();
     let mut watch = node.watch(Duration::from_secs(15)).unwrap();
@@ -404,7 +453,7 @@ fn driving_cpu_and_memory(_c: &mut Criterion) {
         .request(&Request::Auto, Duration::from_secs(5))
         .unwrap();
     assert_eq!(r.error, None, "{r:?}");
-    let pid = child.id();
+    let pid = child.0.id();
     // SAFETY: sysconf has no preconditions.
     let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
     std::thread::sleep(Duration::from_millis(500));
@@ -425,7 +474,7 @@ fn driving_cpu_and_memory(_c: &mut Criterion) {
     ));
     // SAFETY: kill(2) on our own child.
     unsafe { libc::kill(pid as i32, libc::SIGTERM) };
-    let _ = child.wait();
+    let _ = child.0.wait();
     drop(sim);
     let _ = std::fs::remove_dir_all(&dir);
 }
