@@ -324,3 +324,71 @@ fn kill_9_around_a_model_save_never_leaves_a_broken_model() {
         Some(0)
     );
 }
+
+#[test]
+fn systemd_hears_ready_once_the_loop_runs_then_watchdog_pings_then_stopping() {
+    use std::os::unix::net::UnixDatagram;
+    let s = Setup::new("notify", None);
+    let sock_path = s.dir.path().join("notify.sock");
+    let sock = UnixDatagram::bind(&sock_path).unwrap();
+    sock.set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let started = Instant::now();
+    let mut child = Command::new(BIN)
+        .args(["run", "--no-realtime", "--config"])
+        .arg(&s.config)
+        .env("RUST_LOG", "warn")
+        .env("NOTIFY_SOCKET", &sock_path)
+        .env("WATCHDOG_USEC", "400000")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut ready_at = None;
+    let mut pings_after_ready = 0;
+    let mut buf = [0u8; 4096];
+    while started.elapsed() < Duration::from_secs(20) && pings_after_ready < 3 {
+        let Ok(n) = sock.recv(&mut buf) else { continue };
+        let msg = String::from_utf8_lossy(&buf[..n]).into_owned();
+        for line in msg.lines() {
+            match line {
+                "READY=1" => ready_at = Some(started.elapsed()),
+                "WATCHDOG=1" if ready_at.is_some() => pings_after_ready += 1,
+                _ => {}
+            }
+        }
+    }
+    let ready_at = ready_at.expect("READY=1 was sent");
+    // Both devices are there, so readiness comes from the running loop, well before the
+    // grace period that covers a missing device.
+    assert!(
+        ready_at < apprentice::daemon::supervisor::READY_GRACE,
+        "READY after {ready_at:?}"
+    );
+    assert_eq!(
+        pings_after_ready, 3,
+        "the watchdog is fed while the loop runs"
+    );
+    // The daemon really is up when it said so: its status shows the stream.
+    let mut c = Client::new(&s.ipc);
+    c.wait_for("a status with the stream", Duration::from_secs(5), |st| {
+        st.serial.kobuki.connected && st.serial.kobuki.frames > 0
+    });
+    drop(c);
+    signal(&child, libc::SIGTERM);
+    let mut stopping = false;
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline && !stopping {
+        if let Ok(n) = sock.recv(&mut buf) {
+            stopping = String::from_utf8_lossy(&buf[..n])
+                .lines()
+                .any(|l| l == "STOPPING=1");
+        }
+    }
+    assert!(stopping, "STOPPING=1 on SIGTERM");
+    assert_eq!(
+        wait_exit(&mut child, Duration::from_secs(10)).code(),
+        Some(0)
+    );
+}
