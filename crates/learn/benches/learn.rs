@@ -12,7 +12,9 @@
 use apprentice_learn::basis::BasisKind;
 use apprentice_learn::grid::{Cell, Grid};
 use apprentice_learn::learn::{LearnOptions, Method, OrderChoice, learn};
+use apprentice_learn::lp::Lp;
 use apprentice_learn::model::Model;
+use apprentice_learn::rng::SplitMix64;
 use apprentice_learn::route::Route;
 use apprentice_learn::synth;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
@@ -126,9 +128,66 @@ fn paper(c: &mut Criterion) {
     group.finish();
 }
 
+/// A program of the shape of one shaping LP, alone: `d` coefficients dense in every row,
+/// `hard` rows `h·α ≤ −1` (feasible by construction at a random `α*`), `soft` rows
+/// `g·α − ξ_c ≤ −1` with one slack per three rows (a cell), `|α| ≤ box`, and `λ‖α‖₁` through
+/// `d` more variables — as [`learn`] builds it at 10×10 (order 4: 16 coefficients, ~600 rows)
+/// and 30×30 (order 5: 25, ~1300). It isolates clarabel's cost per interior-point iteration
+/// from the learner around it.
+fn shape_like_lp(hard: usize, soft: usize, d: usize, seed: u64) -> Lp {
+    let mut rng = SplitMix64::new(seed);
+    let star: Vec<f64> = (0..d).map(|_| rng.normal()).collect();
+    let top = star.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+    let mut lp = Lp::new();
+    lp.vars(d, 0.0);
+    let a0 = lp.vars(d, 1e-3);
+    for k in 0..d {
+        lp.bound(k, -10.0 * top, 10.0 * top);
+        lp.le([(k, 1.0), (a0 + k, -1.0)], 0.0);
+        lp.le([(k, -1.0), (a0 + k, -1.0)], 0.0);
+    }
+    for _ in 0..hard {
+        let mut h: Vec<f64> = (0..d).map(|_| rng.normal()).collect();
+        let v: f64 = h.iter().zip(&star).map(|(a, b)| a * b).sum();
+        // Make h·α* ≤ −1.5: flip towards negative, then stretch.
+        let scale = if v >= 0.0 { -1.0 } else { 1.0 } * (1.5 / v.abs().max(1e-3)).max(1.0);
+        h.iter_mut().for_each(|x| *x *= scale);
+        lp.le(h.iter().copied().enumerate(), -1.0);
+    }
+    let mut xi = 0;
+    for i in 0..soft {
+        if i % 3 == 0 {
+            xi = lp.var(1.0);
+            lp.bound(xi, 0.0, f64::INFINITY);
+        }
+        let g: Vec<f64> = (0..d).map(|_| rng.normal()).collect();
+        lp.le(g.iter().copied().enumerate().chain([(xi, -1.0)]), -1.0);
+    }
+    lp
+}
+
+fn lp_alone(c: &mut Criterion) {
+    let mut group = c.benchmark_group("lp/shape-like");
+    group.sample_size(20);
+    for (hard, soft, d) in [(60, 380, 16), (150, 900, 25)] {
+        let lp = shape_like_lp(hard, soft, d, 7);
+        let sol = lp.solve().unwrap();
+        eprintln!(
+            "lp/shape-like {} rows x {} vars ({d} dense): {} interior-point iterations",
+            lp.num_rows(),
+            lp.num_vars(),
+            sol.iterations
+        );
+        group.bench_function(format!("{}rows-{d}dense", lp.num_rows()), |b| {
+            b.iter(|| black_box(lp.solve().unwrap().objective))
+        });
+    }
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(Duration::from_secs(1));
-    targets = learn_large, learn_exact, replan, paper
+    targets = learn_large, lp_alone, learn_exact, replan, paper
 }
 criterion_main!(benches);

@@ -1,0 +1,38 @@
+//! Runs the default learner on an L route and prints its LP work (for profiling).
+use apprentice_learn::grid::Grid;
+use apprentice_learn::learn::{LearnOptions, learn};
+use apprentice_learn::route::Route;
+use apprentice_learn::synth;
+use std::ops::ControlFlow;
+
+fn main() {
+    let n: u32 = std::env::args()
+        .nth(1)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(10);
+    let reps: u32 = std::env::args()
+        .nth(2)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(5);
+    let g = Grid::unit(n, n).unwrap();
+    let r = Route::new(&g, synth::l_route(&g)).unwrap();
+    for _ in 0..reps {
+        let t = std::time::Instant::now();
+        let l = learn(&g, &r, &LearnOptions::default(), &mut |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        let s = &l.summary;
+        println!(
+            "{n}x{n}: {:.2} ms total, lp {:.2} ms, {} solves, {} rounds, order {:?}, tried {:?}, behaves {}, joins {:?}",
+            t.elapsed().as_secs_f64() * 1e3,
+            s.lp_ms,
+            s.lp_solves,
+            s.iterations,
+            s.order,
+            s.orders_tried,
+            s.quality.behaves(),
+            serde_json::to_string(&s.quality).unwrap()
+        );
+    }
+}
