@@ -5,7 +5,7 @@ use apprentice_learn::route::Route;
 use apprentice_learn::synth;
 use std::ops::ControlFlow;
 
-fn main() {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let n: u32 = std::env::args()
         .nth(1)
         .and_then(|a| a.parse().ok())
@@ -14,14 +14,13 @@ fn main() {
         .nth(2)
         .and_then(|a| a.parse().ok())
         .unwrap_or(5);
-    let g = Grid::unit(n, n).unwrap();
-    let r = Route::new(&g, synth::l_route(&g)).unwrap();
+    let g = Grid::unit(n, n)?;
+    let r = Route::new(&g, synth::l_route(&g))?;
     for _ in 0..reps {
         let t = std::time::Instant::now();
         let l = learn(&g, &r, &LearnOptions::default(), &mut |_| {
             ControlFlow::Continue(())
-        })
-        .unwrap();
+        })?;
         let s = &l.summary;
         println!(
             "{n}x{n}: {:.2} ms total, lp {:.2} ms, {} solves, {} rounds, order {:?}, tried {:?}, behaves {}, joins {:?}",
@@ -32,7 +31,8 @@ fn main() {
             s.order,
             s.orders_tried,
             s.quality.behaves(),
-            serde_json::to_string(&s.quality).unwrap()
+            serde_json::to_string(&s.quality)?
         );
     }
+    Ok(())
 }
