@@ -1118,29 +1118,7 @@ fn scenario_features<'f>(
 impl<'b, 'a> Builder<'b, 'a> {
     fn new(p: &'b Problem<'a>, space: &'b RewardSpace, mode: Mode) -> Builder<'b, 'a> {
         let d = space.dim();
-        let mut lp = Lp::new();
-        lp.vars(d, 0.0);
-        let margin = match mode {
-            Mode::Margin => {
-                for k in 0..d {
-                    lp.bound(k, -1.0, 1.0);
-                }
-                let t = lp.var(-1.0);
-                // Bounded anyway by the box; the cap only keeps a route without any
-                // alternative move (a corridor) from making the program unbounded.
-                lp.le([(t, 1.0)], 1.0 / (1.0 - p.gamma));
-                Some(t)
-            }
-            Mode::Shape(limit) => {
-                let a0 = lp.vars(d, LAMBDA);
-                for k in 0..d {
-                    lp.bound(k, -limit, limit);
-                    lp.le([(k, 1.0), (a0 + k, -1.0)], 0.0);
-                    lp.le([(k, -1.0), (a0 + k, -1.0)], 0.0);
-                }
-                None
-            }
-        };
+        let (lp, margin) = base_program(p, d, mode);
         Builder {
             lp,
             margin,
