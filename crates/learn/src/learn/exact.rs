@@ -67,6 +67,10 @@ const SHAPE_ROUNDS: u32 = 5;
 /// Shaping LPs per order at most, counting those that only add route cuts.
 const MAX_SHAPE_SOLVES: u32 = 7;
 
+/// The same for shaping by fits: a fit costs microseconds, and since it only pays for route
+/// rows it misses, it needs more rounds of route cuts than the LP.
+const MAX_SHAPE_FITS: u32 = 16;
+
 /// Off-route cells up to which all of them get shaping rows from the start; beyond, the cells
 /// near the route and a sparse lattice, then the cells that misbehave.
 const SHAPE_ALL_BELOW: usize = 400;
@@ -85,6 +89,21 @@ const SHAPE_BOX: f64 = 10.0;
 
 /// Weight of a scenario's detour slack against a cell's shaping slack.
 const DETOUR_WEIGHT: f64 = 25.0;
+
+/// Weight of a route row in the shaping fit: large against the shaping rows' (1 to a few
+/// hundred), so a route row gives up little of its margin of 1; the planner checks the rest.
+const HARD_WEIGHT: f64 = 1e4;
+
+/// The part of its margin of 1 a route row must keep in a fit before it is cut again.
+const FIT_KEEP: f64 = 0.5;
+
+/// `λ` of the fit's `λ‖α‖²`: keeps the normal equations definite without pulling the
+/// coefficients (of order `1/t*`) in.
+const FIT_LAMBDA: f64 = 1e-6;
+
+/// Route cells, beyond those the best way round keeps, that a plan round a blocked straight
+/// step may lose and still count as going round well (round a corner: none).
+const DETOUR_SLACK: usize = 3;
 
 /// Scenarios checked at most (blocked steps; beyond, corners and evenly spaced steps).
 const MAX_SCENARIOS: usize = 24;
@@ -213,6 +232,9 @@ pub struct OrderResult {
     pub coeffs: Vec<f64>,
     /// The reward is shaped for off-route behaviour.
     pub shaped: bool,
+    /// The chosen reward is [`Behaviour::good`]: every cell arrives and joins quickly, every
+    /// blocked step checked is gone round keeping (nearly) the most of the route.
+    pub detours_keep_route: bool,
     /// LPs solved at this order.
     pub rounds: u32,
 }
@@ -221,8 +243,19 @@ pub struct OrderResult {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct LpWork {
     pub solves: u32,
+    /// Shaping fits ([`super::hinge`]) in place of LPs.
+    pub fits: u32,
     pub iterations: u32,
     pub nanos: u128,
+}
+
+impl LpWork {
+    pub fn add(&mut self, other: &LpWork) {
+        self.solves += other.solves;
+        self.fits += other.fits;
+        self.iterations += other.iterations;
+        self.nanos += other.nanos;
+    }
 }
 
 /// Off-route behaviour of a solution, to pick the best shaping round.
@@ -242,6 +275,8 @@ struct Behaviour {
     /// and how many of those never reach the destination.
     deviations: Vec<(usize, usize, Move)>,
     stuck: usize,
+    /// Scenarios whose plan loses more than it may.
+    detours_poor: usize,
 }
 
 impl Behaviour {
@@ -256,6 +291,13 @@ impl Behaviour {
 
     fn ideal(&self) -> bool {
         self.key() == (0, 0, 0, 0)
+    }
+
+    /// Every cell arrives and joins quickly, and every blocked step is gone round losing at
+    /// most `DETOUR_SLACK` route cells more than the best way round (none round a corner);
+    /// some off-route moves may still not be the shortest way.
+    fn good(&self) -> bool {
+        self.improper.is_empty() && self.slow == 0 && self.stuck == 0 && self.detours_poor == 0
     }
 }
 
@@ -283,6 +325,7 @@ enum Solved {
 
 /// A row of a program: a condition and the path its alternative is valued by (`None`: the
 /// target path), soft for an off-route cell.
+#[derive(Clone)]
 struct Row {
     cond: Condition,
     path: Option<SparseVec>,
@@ -313,6 +356,10 @@ struct Scenario {
     rejoin: usize,
     /// Cells off the route before the rejoin.
     detour_len: usize,
+    /// Route cells the way round keeps (the most any path can).
+    keeps: usize,
+    /// Route cells a blocked plan may lose beyond those and still count as going round well.
+    may_lose: usize,
 }
 
 pub(crate) struct Learner<'p, 'a> {
@@ -390,6 +437,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             reproduces: false,
             coeffs,
             shaped: false,
+            detours_keep_route: false,
             rounds,
         };
 
@@ -456,103 +504,160 @@ impl<'p, 'a> Learner<'p, 'a> {
             let row = self.detour_row(space, *scn, *pos, *m, path, &mut acc);
             rows.extend(row);
         }
-        let mut shape_rounds = 0;
-        let mut stale = 0;
+        // Where shaping starts: the margin solution at margin 1.
+        let mut start: Vec<f64> = match &best {
+            Some((alpha, _)) => alpha.iter().map(|a| a / self.last_margin).collect(),
+            None => vec![0.0; d],
+        };
         let mut shaped = false;
-        let mut shape_solves = 0;
-        while shape_rounds < SHAPE_ROUNDS
-            && shape_solves < MAX_SHAPE_SOLVES
-            && rounds < MAX_ROUNDS
-            && best.as_ref().is_none_or(|b| !b.1.ideal())
-        {
-            rounds += 1;
-            shape_solves += 1;
-            report(progress, Stage::Shaping, order, rounds)?;
-            let Solved::Point { alpha, .. } =
-                self.solve(space, &rows, &weight, Mode::Shape(limit))?
-            else {
-                break;
-            };
-            let table = space.table(&alpha);
-            let tree_v = p.tree_values(&table);
-            self.planner.set_rewards(table);
-            if self.cut_route(space, &conds, &tree_v, 1.0, &mut rows, &mut acc) > 0 {
-                // Shaping found a way round a route row: cut it and shape again.
+        // With a Legendre basis shaping runs first as squared-hinge fits (microseconds each).
+        // Only if their best reward still leaves a cell that never arrives or joins slowly, or
+        // a blocked step gone round poorly, the rounds run again as LPs from the state before
+        // the fits, and the LPs' reward is kept.
+        let before = dense_suits(space).then(|| {
+            (
+                rows.clone(),
+                weight.clone(),
+                self.soft_paths.clone(),
+                self.detour_paths.clone(),
+                self.route_paths.clone(),
+                best.clone(),
+                start.clone(),
+            )
+        });
+        for fit in [true, false] {
+            if fit && before.is_none() {
                 continue;
             }
-            if !self.reproduces() {
-                break;
-            }
-
-            shape_rounds += 1;
-            let behaviour = self.behaviour();
-
-            let improved = best.as_ref().is_none_or(|b| behaviour.key() < b.1.key());
-            if improved {
-                best = Some((alpha, behaviour.clone()));
-                shaped = true;
-                stale = 0;
-            } else {
-                stale += 1;
-            }
-            if behaviour.ideal() || stale >= 2 {
-                break;
-            }
-            // A basis whose best reward so far has every cell arriving but some joining far
-            // later than a shortest way does not get there by further rounds (they refine
-            // detours and single cells, not the reward's shape): leave it to the next order.
-            if more
-                && best
-                    .as_ref()
-                    .is_some_and(|b| b.1.improper.is_empty() && b.1.excess_max > HOPELESS_EXCESS)
-            {
-                break;
-            }
-            // Where a cell goes astray, its soft row for that move also gets the path the cell
-            // actually takes; cells that never arrive weigh more.
-            for &s in &behaviour.improper {
-                weight[s] *= IMPROPER_WEIGHT;
-            }
-            for &(s, m) in &behaviour.astray {
-                let Some(c) = soft_conditions(p, s, Some(m)).pop() else {
-                    continue;
-                };
-                let path = self.walker.walk(&p.nbr, self.planner.policy(), c.target);
-                let f = path_features(space, &p.nbr, &path, p.gamma, &mut acc);
-                let pool = self.soft_paths.entry((s, m)).or_default();
-                if !pool.contains(&path) {
-                    pool.push(path);
+            if !fit {
+                if shaped && best.as_ref().is_some_and(|b| b.1.good()) {
+                    break;
                 }
-                if !rows
-                    .iter()
-                    .any(|r| r.kind == RowKind::Soft && r.cond.s == s)
+                // Below an order that will still be tried, the fits' reward stands: the LPs'
+                // rounds would refine a reward the search is about to leave.
+                if more && shaped {
+                    break;
+                }
+                if let Some(snapshot) = before.clone() {
+                    (
+                        rows,
+                        weight,
+                        self.soft_paths,
+                        self.detour_paths,
+                        self.route_paths,
+                        best,
+                        start,
+                    ) = snapshot;
+                    shaped = false;
+                }
+            }
+            let mut shape_rounds = 0;
+            let mut stale = 0;
+            let mut shape_solves = 0;
+            let max_solves = if fit {
+                MAX_SHAPE_FITS
+            } else {
+                MAX_SHAPE_SOLVES
+            };
+            while shape_rounds < SHAPE_ROUNDS
+                && shape_solves < max_solves
+                && rounds < MAX_ROUNDS
+                && best.as_ref().is_none_or(|b| !b.1.ideal())
+            {
+                rounds += 1;
+                shape_solves += 1;
+                report(progress, Stage::Shaping, order, rounds)?;
+                let Solved::Point { alpha, .. } =
+                    self.shape(space, &rows, &weight, limit, &start, fit)?
+                else {
+                    break;
+                };
+                start.clone_from(&alpha);
+                let table = space.table(&alpha);
+                let tree_v = p.tree_values(&table);
+                self.planner.set_rewards(table);
+                // A fit pays for a route row's miss rather than forbidding it: a row counts as
+                // holding while it keeps a good part of its margin (the route is checked by
+                // planning below either way).
+                let keep = if fit { FIT_KEEP } else { 1.0 };
+                let cuts = self.cut_route(space, &conds, &tree_v, keep, &mut rows, &mut acc);
+                if cuts > 0 {
+                    // Shaping found a way round a route row: cut it and shape again.
+                    continue;
+                }
+                if !self.reproduces() {
+                    break;
+                }
+
+                shape_rounds += 1;
+                let behaviour = self.behaviour();
+                let improved = best.as_ref().is_none_or(|b| behaviour.key() < b.1.key());
+                if improved {
+                    best = Some((alpha, behaviour.clone()));
+                    shaped = true;
+                    stale = 0;
+                } else {
+                    stale += 1;
+                }
+                if behaviour.ideal() || stale >= 2 {
+                    break;
+                }
+                // A basis whose best reward so far has every cell arriving but some joining far
+                // later than a shortest way does not get there by further rounds (they refine
+                // detours and single cells, not the reward's shape): leave it to the next order.
+                if more
+                    && best.as_ref().is_some_and(|b| {
+                        b.1.improper.is_empty() && b.1.excess_max > HOPELESS_EXCESS
+                    })
                 {
-                    // A cell outside the initial set (large grids): its target row too.
+                    break;
+                }
+                // Where a cell goes astray, its soft row for that move also gets the path the cell
+                // actually takes; cells that never arrive weigh more.
+                for &s in &behaviour.improper {
+                    weight[s] *= IMPROPER_WEIGHT;
+                }
+                for &(s, m) in &behaviour.astray {
+                    let Some(c) = soft_conditions(p, s, Some(m)).pop() else {
+                        continue;
+                    };
+                    let path = self.walker.walk(&p.nbr, self.planner.policy(), c.target);
+                    let f = path_features(space, &p.nbr, &path, p.gamma, &mut acc);
+                    let pool = self.soft_paths.entry((s, m)).or_default();
+                    if !pool.contains(&path) {
+                        pool.push(path);
+                    }
+                    if !rows
+                        .iter()
+                        .any(|r| r.kind == RowKind::Soft && r.cond.s == s)
+                    {
+                        // A cell outside the initial set (large grids): its target row too.
+                        rows.push(Row {
+                            cond: c,
+                            path: None,
+                            kind: RowKind::Soft,
+                        });
+                    }
                     rows.push(Row {
                         cond: c,
-                        path: None,
+                        path: Some(f),
                         kind: RowKind::Soft,
                     });
                 }
-                rows.push(Row {
-                    cond: c,
-                    path: Some(f),
-                    kind: RowKind::Soft,
-                });
-            }
-            // Where a blocked plan leaves its virtual route, the move it takes must lose to
-            // the virtual route, valued by the path it actually drives round the block.
-            for &(scn, pos, m) in &behaviour.deviations {
-                let Some(path) = self.detour_path_taken(scn, pos, m) else {
-                    continue;
-                };
-                let row = self.detour_row(space, scn, pos, m, &path, &mut acc);
-                self.detour_paths.push((scn, pos, m, path));
-                rows.extend(row);
+                // Where a blocked plan leaves its virtual route, the move it takes must lose to
+                // the virtual route, valued by the path it actually drives round the block.
+                for &(scn, pos, m) in &behaviour.deviations {
+                    let Some(path) = self.detour_path_taken(scn, pos, m) else {
+                        continue;
+                    };
+                    let row = self.detour_row(space, scn, pos, m, &path, &mut acc);
+                    self.detour_paths.push((scn, pos, m, path));
+                    rows.extend(row);
+                }
             }
         }
         report(progress, Stage::Verifying, order, rounds)?;
-        let Some((alpha, _)) = best else {
+        let Some((alpha, behaviour)) = best else {
             return Ok(fail(rounds, vec![0.0; d]));
         };
         let coeffs = scaled(&alpha);
@@ -562,8 +667,73 @@ impl<'p, 'a> Learner<'p, 'a> {
             reproduces,
             coeffs,
             shaped,
+            detours_keep_route: behaviour.good(),
             rounds,
         })
+    }
+
+    /// A shaping solution: with a Legendre basis the squared-hinge fit of every row
+    /// ([`super::hinge`]) from `start`, with the indicator basis (or if the fit fails) the
+    /// shaping LP.
+    fn shape(
+        &mut self,
+        space: &RewardSpace,
+        rows: &[Row],
+        weight: &[f64],
+        limit: f64,
+        start: &[f64],
+        fit: bool,
+    ) -> Result<Solved, LearnError> {
+        if fit && dense_suits(space) {
+            // The LP pays one slack per cell (per scenario), the largest of its rows'; the fit
+            // pays every row, so a cell's (scenario's) weight is shared among its rows.
+            let mut per_cell = vec![0_u32; weight.len()];
+            let mut per_scn = vec![0_u32; self.scenarios.len()];
+            for row in rows {
+                match row.kind {
+                    RowKind::Hard => {}
+                    RowKind::Soft => per_cell[row.cond.s] += 1,
+                    RowKind::Detour { scn, .. } | RowKind::DetourBack { scn, .. } => {
+                        per_scn[scn] += 1
+                    }
+                }
+            }
+            let mut fit_rows = super::hinge::Rows::new(space.dim());
+            self.dense_rows(space, rows, Mode::Shape(limit), &mut |row, g| {
+                let w = match row.kind {
+                    RowKind::Hard => HARD_WEIGHT,
+                    RowKind::Soft => weight[row.cond.s] / f64::from(per_cell[row.cond.s]),
+                    RowKind::Detour { scn, .. } | RowKind::DetourBack { scn, .. } => {
+                        DETOUR_WEIGHT / f64::from(per_scn[scn])
+                    }
+                };
+                fit_rows.push(g, w);
+            });
+            let d = space.dim();
+            // The LP's box on the coefficients, as rows `α_k/limit − 1 ≤ 0` (and `−α_k`).
+            let mut e = vec![0.0; d];
+            for k in 0..d {
+                for sign in [1.0, -1.0] {
+                    e[k] = sign / limit;
+                    fit_rows.push_offset(-1.0, &e, HARD_WEIGHT);
+                }
+                e[k] = 0.0;
+            }
+            let t0 = self.timer.now();
+            // `λ` in the units of the margin-1 coefficients (of order `1/t*`).
+            let lambda = FIT_LAMBDA * self.last_margin * self.last_margin;
+            let fit = super::hinge::fit(&fit_rows, start, lambda);
+            self.work.fits += 1;
+            self.work.nanos += self.timer.now().saturating_sub(t0).as_nanos();
+            if let Some(fit) = fit {
+                self.work.iterations += fit.steps as u32;
+                return Ok(Solved::Point {
+                    alpha: fit.alpha,
+                    margin: 1.0,
+                });
+            }
+        }
+        self.solve(space, rows, weight, Mode::Shape(limit))
     }
 
     /// The LP: hard rows `≤ −1`; soft rows `≤ −1 + ξ_s` with cost `weight[s]·ξ_s`;
@@ -652,45 +822,12 @@ impl<'p, 'a> Learner<'p, 'a> {
         weight: &[f64],
         mode: Mode,
     ) -> Result<Solved, LearnError> {
-        let p = self.problem;
         let d = space.dim();
-        let (mut lp, margin_var) = base_program(p, d, mode);
-        let tree = tree_features(p, space);
-        let mut scn: Vec<Option<Vec<f64>>> = vec![None; self.scenarios.len()];
-        let mut g = vec![0.0; d];
+        let (mut lp, margin_var) = base_program(self.problem, d, mode);
         let mut terms: Vec<(usize, f64)> = Vec::with_capacity(d + 2);
         let mut xi_of: HashMap<usize, usize> = HashMap::new();
         let mut xi_scn: HashMap<usize, usize> = HashMap::new();
-        for row in rows {
-            if row.kind != RowKind::Hard && mode == Mode::Margin {
-                continue;
-            }
-            let c = &row.cond;
-            g.iter_mut().for_each(|x| *x = 0.0);
-            if space.kind() == RewardKind::Directional {
-                space.for_each_move(c.s, c.alt, |k, v| g[k] += v);
-                space.for_each_move(c.s, c.best, |k, v| g[k] -= v);
-            }
-            let gamma = p.gamma;
-            match (&row.path, row.kind) {
-                (_, RowKind::DetourBack { scn: i, pos }) => {
-                    let f =
-                        scenario_features(p, space, &self.scenarios, &mut scn, &tree, i, pos - 1);
-                    axpy(&mut g, gamma, f);
-                }
-                (None, _) => axpy(&mut g, gamma, &tree[c.target * d..(c.target + 1) * d]),
-                (Some(f), _) => f.terms().for_each(|(k, v)| g[k] += gamma * v),
-            }
-            let via = match row.kind {
-                RowKind::Detour { scn: i, pos } => {
-                    scenario_features(p, space, &self.scenarios, &mut scn, &tree, i, pos)
-                }
-                RowKind::DetourBack { scn: i, pos } => {
-                    scenario_features(p, space, &self.scenarios, &mut scn, &tree, i, pos + 1)
-                }
-                _ => &tree[c.via * d..(c.via + 1) * d],
-            };
-            axpy(&mut g, -gamma, via);
+        self.dense_rows(space, rows, mode, &mut |row, g| {
             terms.clear();
             terms.extend(
                 g.iter()
@@ -700,8 +837,8 @@ impl<'p, 'a> Learner<'p, 'a> {
             );
             let xi = match row.kind {
                 RowKind::Hard => None,
-                RowKind::Soft => Some(*xi_of.entry(c.s).or_insert_with(|| {
-                    let v = lp.var(weight[c.s]);
+                RowKind::Soft => Some(*xi_of.entry(row.cond.s).or_insert_with(|| {
+                    let v = lp.var(weight[row.cond.s]);
                     lp.bound(v, 0.0, f64::INFINITY);
                     v
                 })),
@@ -723,8 +860,57 @@ impl<'p, 'a> Learner<'p, 'a> {
                 }
                 None => lp.le(terms.iter().copied(), -1.0),
             }
-        }
+        });
         self.finish(lp, d, margin_var, mode)
+    }
+
+    /// Every row of a program (only the hard ones for the margin program) written out over
+    /// the coefficients alone, `g·α ≤ −1`: the values of target paths and virtual routes are
+    /// dense feature sums `F·α`, computed once per call.
+    fn dense_rows(
+        &self,
+        space: &RewardSpace,
+        rows: &[Row],
+        mode: Mode,
+        out: &mut dyn FnMut(&Row, &[f64]),
+    ) {
+        let p = self.problem;
+        let d = space.dim();
+        let tree = tree_features(p, space);
+        let mut scn: Vec<Option<Vec<f64>>> = vec![None; self.scenarios.len()];
+        let mut g = vec![0.0; d];
+        let gamma = p.gamma;
+        for row in rows {
+            if row.kind != RowKind::Hard && mode == Mode::Margin {
+                continue;
+            }
+            let c = &row.cond;
+            g.iter_mut().for_each(|x| *x = 0.0);
+            if space.kind() == RewardKind::Directional {
+                space.for_each_move(c.s, c.alt, |k, v| g[k] += v);
+                space.for_each_move(c.s, c.best, |k, v| g[k] -= v);
+            }
+            match (&row.path, row.kind) {
+                (_, RowKind::DetourBack { scn: i, pos }) => {
+                    let f =
+                        scenario_features(p, space, &self.scenarios, &mut scn, &tree, i, pos - 1);
+                    axpy(&mut g, gamma, f);
+                }
+                (None, _) => axpy(&mut g, gamma, &tree[c.target * d..(c.target + 1) * d]),
+                (Some(f), _) => f.terms().for_each(|(k, v)| g[k] += gamma * v),
+            }
+            let via = match row.kind {
+                RowKind::Detour { scn: i, pos } => {
+                    scenario_features(p, space, &self.scenarios, &mut scn, &tree, i, pos)
+                }
+                RowKind::DetourBack { scn: i, pos } => {
+                    scenario_features(p, space, &self.scenarios, &mut scn, &tree, i, pos + 1)
+                }
+                _ => &tree[c.via * d..(c.via + 1) * d],
+            };
+            axpy(&mut g, -gamma, via);
+            out(row, &g);
+        }
     }
 
     /// Solves a built program and reads the coefficients (and the margin) off it.
@@ -924,6 +1110,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             excess_max: 0,
             deviations: Vec::new(),
             stuck: 0,
+            detours_poor: 0,
         };
         for s in 0..p.grid.len() {
             let d = p.targets.dist[s];
@@ -968,6 +1155,15 @@ impl<'p, 'a> Learner<'p, 'a> {
                 }
             }
             let (reached, last) = (plan.reached_goal, plan.path.len() - 1);
+            let kept = plan
+                .path
+                .iter()
+                .filter(|c| p.grid.index(**c).is_some_and(|i| p.route.contains_index(i)))
+                .count();
+            let loss = sc.keeps.saturating_sub(kept);
+            if loss > sc.may_lose {
+                b.detours_poor += 1;
+            }
             let last_cell = plan.path[last];
             if deviation.is_none() && !reached {
                 // It followed the virtual route and then turned back onto itself.
@@ -1366,6 +1562,13 @@ fn scenarios(p: &Problem) -> Vec<Scenario> {
             cells,
             rejoin,
             detour_len: d.cells.len(),
+            keeps: (d.leave + 1) + (p.steps.len() - d.rejoin),
+            // Round a corner the way round is the one cell across it: nothing else need go.
+            may_lose: if p.moves[k - 1] != p.moves[k] {
+                0
+            } else {
+                DETOUR_SLACK
+            },
         });
     }
     out

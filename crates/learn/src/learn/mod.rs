@@ -14,6 +14,7 @@
 pub mod detour;
 pub mod exact;
 pub mod features;
+pub mod hinge;
 pub mod paper;
 pub mod quality;
 pub mod shortcut;

@@ -1,0 +1,54 @@
+//! Times the default learner on a fixed set of routes (L routes, staircases, seeded random
+//! routes) and prints the quality of each: `learn_set`, or `ONLY=L30 learn_set` for one.
+use apprentice_learn::grid::Grid;
+use apprentice_learn::learn::{LearnOptions, learn};
+use apprentice_learn::rng::SplitMix64;
+use apprentice_learn::route::Route;
+use apprentice_learn::synth;
+use std::ops::ControlFlow;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut routes = Vec::new();
+    for n in [10u32, 20, 30] {
+        let g = Grid::unit(n, n)?;
+        routes.push((format!("L{n}"), g, synth::l_route(&g)));
+    }
+    for st in [2u32, 3] {
+        let g = Grid::unit(10, 10)?;
+        routes.push((format!("stair{st}"), g, synth::staircase(&g, st)));
+    }
+    let mut rng = SplitMix64::new(99);
+    for i in 0..8 {
+        let g = Grid::unit(5 + rng.below(6) as u32, 5 + rng.below(6) as u32)?;
+        let cells = synth::random_route(&g, 4 + rng.below(16) as usize, &mut rng);
+        routes.push((format!("rand{i}"), g, cells));
+    }
+    let mut total = 0.0;
+    let mut behaving = 0;
+    let only = std::env::var("ONLY").ok();
+    for (name, g, cells) in routes {
+        if only.as_ref().is_some_and(|o| *o != name) {
+            continue;
+        }
+        let r = Route::new(&g, cells)?;
+        let t = std::time::Instant::now();
+        let l = learn(&g, &r, &LearnOptions::default(), &mut |_| {
+            ControlFlow::Continue(())
+        })?;
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        total += ms;
+        let q = &l.summary.quality;
+        behaving += usize::from(q.behaves());
+        println!(
+            "{name:7} {ms:8.2} ms solves {:2} order {:?} behaves {} shortest {}/{} excess {}",
+            l.summary.lp_solves,
+            l.summary.order,
+            q.behaves(),
+            q.join_shortest,
+            q.off_route,
+            q.join_excess_max
+        );
+    }
+    println!("TOTAL {total:.1} ms, behaving {behaving}");
+    Ok(())
+}

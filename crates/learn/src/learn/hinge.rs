@@ -1,0 +1,294 @@
+//! Shaping as a squared-hinge fit, solved by finite Newton steps (the L2-SVM primal method of
+//! Keerthi & DeCoste, 2005).
+//!
+//! Every shaping condition is a row `g·α ≤ −1` over the reward's coefficients: "this move
+//! beats that one by 1". The shaping LP pays `w·ξ` for a row that misses by `ξ`; this fit pays
+//! `w·max(0, 1 + g·α)²` and `λ‖α‖²`. The objective is convex, piecewise quadratic and
+//! differentiable, so Newton's method with the active rows held fixed, then an exact line
+//! search, ends in a handful of steps — each one dense `d × d` normal equations over the rows
+//! that miss, which costs a few microseconds where one interior-point solve of the same rows
+//! costs milliseconds. The fit has no hard rows: the route's rows get a weight large enough
+//! that they keep most of their margin of 1, and the learner verifies the route by planning
+//! on the reward it returns (the LP's job, the proof that an order can or cannot reproduce a
+//! route, stays with the LP).
+
+use nalgebra::{DMatrix, DVector};
+
+/// Newton steps at most (each changes which rows miss; a few usually suffice).
+const MAX_STEPS: usize = 60;
+
+/// Bisection steps of the line search (`2⁻⁴⁰` of the step).
+const SEARCH_STEPS: usize = 40;
+
+/// The rows of a fit: `g_r·α ≤ −1` with weight `w_r`, `d` coefficients.
+#[derive(Clone, Debug, Default)]
+pub struct Rows {
+    d: usize,
+    g: Vec<f64>,
+    w: Vec<f64>,
+    /// `b_r` of the row `b_r + g_r·α ≤ 0` (1 for a condition "beats by 1").
+    b: Vec<f64>,
+}
+
+impl Rows {
+    pub fn new(d: usize) -> Rows {
+        Rows {
+            d,
+            g: Vec::new(),
+            w: Vec::new(),
+            b: Vec::new(),
+        }
+    }
+
+    /// Adds the row `g·α ≤ −1` with weight `w > 0`.
+    pub fn push(&mut self, g: &[f64], w: f64) {
+        self.push_offset(1.0, g, w);
+    }
+
+    /// Adds the row `b + g·α ≤ 0` with weight `w > 0`.
+    pub fn push_offset(&mut self, b: f64, g: &[f64], w: f64) {
+        debug_assert_eq!(g.len(), self.d);
+        self.g.extend_from_slice(g);
+        self.w.push(w);
+        self.b.push(b);
+    }
+
+    /// Reweights every row by `f(r, b_r + g_r·α)`.
+    pub fn reweight(&mut self, alpha: &[f64], f: impl Fn(usize, f64) -> f64) {
+        for r in 0..self.len() {
+            let z = self.b[r] + dot(self.row(r), alpha);
+            self.w[r] = f(r, z);
+        }
+    }
+
+    /// Weight of row `r`.
+    pub fn weight(&self, r: usize) -> f64 {
+        self.w[r]
+    }
+
+    pub fn len(&self) -> usize {
+        self.w.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.w.is_empty()
+    }
+
+    fn row(&self, r: usize) -> &[f64] {
+        &self.g[r * self.d..(r + 1) * self.d]
+    }
+
+    /// `Σ_r w_r max(0, 1 + g_r·α)² + λ‖α‖²`.
+    pub fn objective(&self, alpha: &[f64], lambda: f64) -> f64 {
+        let miss: f64 = (0..self.len())
+            .map(|r| {
+                let z = self.b[r] + dot(self.row(r), alpha);
+                if z > 0.0 { self.w[r] * z * z } else { 0.0 }
+            })
+            .sum();
+        miss + lambda * dot(alpha, alpha)
+    }
+}
+
+/// What a fit gave.
+#[derive(Clone, Debug)]
+pub struct Fit {
+    pub alpha: Vec<f64>,
+    /// Newton steps taken.
+    pub steps: usize,
+}
+
+/// Minimises `Σ_r w_r max(0, 1 + g_r·α)² + λ‖α‖²` from `start` (`λ > 0`). `None` when the
+/// normal equations cannot be factorised (rows with non-finite entries).
+pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
+    let d = rows.d;
+    let m = rows.len();
+    let mut alpha = DVector::from_column_slice(start);
+    let mut z = vec![0.0; m];
+    let mut slope = vec![0.0; m];
+    let mut active = vec![false; m];
+    let mut hess = vec![0.0; d * d];
+    let mut steps = 0;
+    while steps < MAX_STEPS {
+        steps += 1;
+        // The rows that miss at `α`, and the normal equations of the quadratic they make:
+        // `(Σ w g gᵀ + λI) β = −Σ w b g` is the minimiser with that set fixed. The upper
+        // triangle is summed row by row over contiguous slices (it vectorises).
+        hess.fill(0.0);
+        let mut b = DVector::<f64>::zeros(d);
+        let mut changed = false;
+        for r in 0..m {
+            let g = rows.row(r);
+            z[r] = rows.b[r] + dot(g, alpha.as_slice());
+            let on = z[r] > 0.0;
+            changed |= on != active[r];
+            active[r] = on;
+            if !on {
+                continue;
+            }
+            let w = rows.w[r];
+            for i in 0..d {
+                let wi = w * g[i];
+                if wi == 0.0 {
+                    continue;
+                }
+                b[i] -= wi * rows.b[r];
+                let row = &mut hess[i * d + i..(i + 1) * d];
+                for (h, gj) in row.iter_mut().zip(&g[i..]) {
+                    *h += wi * gj;
+                }
+            }
+        }
+        // Row-major upper triangle = column-major lower triangle, all the factorisation reads.
+        let mut h = DMatrix::from_column_slice(d, d, &hess);
+        if !changed && steps > 1 {
+            // The last step was a full one onto the minimiser of this very active set.
+            break;
+        }
+        for i in 0..d {
+            h[(i, i)] += lambda;
+        }
+        let chol = h.cholesky()?;
+        let beta = chol.solve(&b);
+        let delta = &beta - &alpha;
+        if !delta.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        for (r, sl) in slope.iter_mut().enumerate() {
+            *sl = dot(rows.row(r), delta.as_slice());
+        }
+        let ad = alpha.dot(&delta);
+        let dd = delta.dot(&delta);
+        // φ'(τ)/2 and φ''(τ)/2 along α + τδ: φ' is nondecreasing and piecewise linear
+        // (convex φ), negative at 0 unless α is already the minimum.
+        let slopes = |tau: f64| -> (f64, f64) {
+            let (mut d1, mut d2) = (lambda * (ad + tau * dd), lambda * dd);
+            for r in 0..m {
+                let zr = z[r] + tau * slope[r];
+                if zr > 0.0 {
+                    d1 += rows.w[r] * zr * slope[r];
+                    d2 += rows.w[r] * slope[r] * slope[r];
+                }
+            }
+            (d1, d2)
+        };
+        let tau = line_search(slopes);
+        alpha += tau * &delta;
+        if tau * delta.norm() <= 1e-12 * (1.0 + alpha.norm()) {
+            break;
+        }
+    }
+    Some(Fit {
+        alpha: alpha.as_slice().to_vec(),
+        steps,
+    })
+}
+
+/// The root in `[0, 1]` of a nondecreasing piecewise linear `φ'` (1 if `φ'(1) ≤ 0`): Newton
+/// steps from the right end, which land on the root of the piece they start on, kept inside
+/// the bracket by bisection when a step would leave it.
+fn line_search(slopes: impl Fn(f64) -> (f64, f64)) -> f64 {
+    let (d1, d2) = slopes(1.0);
+    if d1 <= 0.0 {
+        return 1.0;
+    }
+    let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+    let (mut tau, mut d1, mut d2) = (1.0, d1, d2);
+    for _ in 0..SEARCH_STEPS {
+        if d1 > 0.0 {
+            hi = tau;
+        } else {
+            lo = tau;
+        }
+        let step = if d2 > 0.0 { tau - d1 / d2 } else { f64::NAN };
+        let next = if step > lo && step < hi {
+            step
+        } else {
+            0.5 * (lo + hi)
+        };
+        if (next - tau).abs() <= 1e-12 || hi - lo <= 1e-12 {
+            // Converged onto the root (a Newton step on a linear piece lands on it).
+            return next;
+        }
+        tau = next;
+        (d1, d2) = slopes(tau);
+        if d1 == 0.0 {
+            return tau;
+        }
+    }
+    // Out of steps: the largest point known not to overshoot.
+    lo
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One coefficient, one row `−α ≤ −1` (weight 1): `(1 − α)² + λα²` for `α < 1` is least
+    /// at `α = 1/(1 + λ)`.
+    #[test]
+    fn one_row_meets_its_closed_form() {
+        let mut rows = Rows::new(1);
+        rows.push(&[-1.0], 1.0);
+        for lambda in [1e-6, 0.5, 3.0] {
+            let f = fit(&rows, &[0.0], lambda).unwrap();
+            assert!(
+                (f.alpha[0] - 1.0 / (1.0 + lambda)).abs() < 1e-9,
+                "{lambda}: {f:?}"
+            );
+        }
+    }
+
+    /// Two rows that pull against each other, `−α ≤ −1` (weight 1) and `α ≤ −1` (weight 3):
+    /// the minimiser of `(1 − α)² + 3(1 + α)²` is `α = −1/2`.
+    #[test]
+    fn opposing_rows_balance_by_weight() {
+        let mut rows = Rows::new(1);
+        rows.push(&[-1.0], 1.0);
+        rows.push(&[1.0], 3.0);
+        let f = fit(&rows, &[5.0], 1e-12).unwrap();
+        assert!((f.alpha[0] + 0.5).abs() < 1e-9, "{f:?}");
+    }
+
+    /// Rows already met by the start cost nothing; the fit then only shrinks `α` as far as
+    /// the rows allow: with `g = (−1, 0)` the second coefficient goes to 0 and the first to
+    /// the edge of the row, `α₁ = 1/(1 + λ)`.
+    #[test]
+    fn satisfied_rows_leave_only_the_regulariser() {
+        let mut rows = Rows::new(2);
+        rows.push(&[-1.0, 0.0], 1.0);
+        let f = fit(&rows, &[4.0, 7.0], 1e-3).unwrap();
+        assert!((f.alpha[0] - 1.0 / 1.001).abs() < 1e-9, "{f:?}");
+        assert!(f.alpha[1].abs() < 1e-9, "{f:?}");
+    }
+
+    /// A random over-determined set: the fit is a minimum — no coordinate nudge lowers the
+    /// objective — and it does not depend on where it starts.
+    #[test]
+    fn random_rows_end_at_the_same_minimum_from_anywhere() {
+        let mut rng = crate::rng::SplitMix64::new(7);
+        let d = 6;
+        let mut rows = Rows::new(d);
+        for _ in 0..40 {
+            let g: Vec<f64> = (0..d).map(|_| rng.unit() * 2.0 - 1.0).collect();
+            rows.push(&g, 0.5 + rng.unit());
+        }
+        let lambda = 1e-2;
+        let a = fit(&rows, &vec![0.0; d], lambda).unwrap();
+        let b = fit(&rows, &vec![3.0; d], lambda).unwrap();
+        let fa = rows.objective(&a.alpha, lambda);
+        for k in 0..d {
+            for h in [1e-5, -1e-5] {
+                let mut x = a.alpha.clone();
+                x[k] += h;
+                assert!(rows.objective(&x, lambda) >= fa - 1e-12, "coefficient {k}");
+            }
+            assert!((a.alpha[k] - b.alpha[k]).abs() < 1e-7, "{a:?} {b:?}");
+        }
+        assert!(a.steps < MAX_STEPS, "{a:?}");
+    }
+}
