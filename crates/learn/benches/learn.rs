@@ -104,25 +104,29 @@ fn replan(c: &mut Criterion) {
     group.finish();
 }
 
-/// The paper's method on the staircase of its Fig. 5 (a turn every 2 cells), order 6.
+/// The paper's method, order 6, on the staircase of its Fig. 5 (a turn every 2 cells: order 6
+/// can express it up to 10×10 only) and on one with a turn every 5 cells (order 6 can express
+/// it up to 20×20).
 fn paper(c: &mut Criterion) {
     let mut group = c.benchmark_group("learn/paper");
     group.sample_size(10);
-    for n in [5u32, 10, 15] {
-        let g = Grid::unit(n, n).unwrap();
-        let r = Route::new(&g, synth::staircase(&g, 2)).unwrap();
-        for basis in [BasisKind::Legendre, BasisKind::Indicator] {
-            let opts = LearnOptions {
-                method: Method::Paper,
-                basis,
-                order: OrderChoice::Fixed(6.min(n)),
-                ..LearnOptions::default()
-            };
-            group.bench_with_input(
-                BenchmarkId::new(basis.name(), format!("{n}x{n}")),
-                &opts,
-                |b, o| b.iter(|| learn_model(&g, &r, o)),
-            );
+    for (step, sizes) in [(2u32, &[5u32, 10, 15][..]), (5, &[10, 15][..])] {
+        for &n in sizes {
+            let g = Grid::unit(n, n).unwrap();
+            let r = Route::new(&g, synth::staircase(&g, step)).unwrap();
+            for basis in [BasisKind::Legendre, BasisKind::Indicator] {
+                let opts = LearnOptions {
+                    method: Method::Paper,
+                    basis,
+                    order: OrderChoice::Fixed(6.min(n)),
+                    ..LearnOptions::default()
+                };
+                group.bench_with_input(
+                    BenchmarkId::new(format!("step{step}/{}", basis.name()), format!("{n}x{n}")),
+                    &opts,
+                    |b, o| b.iter(|| learn_model(&g, &r, o)),
+                );
+            }
         }
     }
     group.finish();

@@ -6,17 +6,51 @@
 //!    route from its start; the destination is absorbing, so the sum includes staying there.
 //! 3. A random policy `π₁` (a random possible move in every cell, from a seeded generator)
 //!    starts the set; its value `V̂^{π₁}` is that of the path it drives from the same start —
-//!    to the destination, or round a cycle forever: the same horizon rule as the expert's.
+//!    to the destination, or round a cycle forever (closed form): the same horizon rule as
+//!    the expert's, so the values are comparable.
 //! 4. and 5. The LP: maximise `Σ_j p(V̂^E·α − V̂^{π_j}·α)` with `p(x) = x` for `x ≥ 0`, `2x`
 //!    otherwise, `|α_i| ≤ 1`; as an LP with `z_j ≤ Δ_j·α`, `z_j ≤ 2Δ_j·α`, maximise `Σ z_j`.
 //! 6. The reward `R = Φα`.
-//! 7. Its optimal policy (the planner), whose value from the start joins the set.
-//! 8. Repeat 4–7 until the optimal policy drives the demonstrated route, or give up after
+//! 7. Its optimal policy (the planner), whose value from the start joins the set (every
+//!    iteration, also when a policy comes back: a repeat weighs its comparison again, where
+//!    a deduplicated set would give the same LP and stop the loop for good).
+//! 8. Repeat 4–7 until the reward satisfies the expert's policy, or give up after
 //!    `max_iterations`. Order `auto` starts at 2 and adds 1 until it succeeds, as the paper does.
 //!
+//! **Which objective ([`Objective`]).** Steps 4–5 compare the values of whole policies with
+//! the expert's ("the weighted difference between the expert's policy value and the average
+//! value from the set of policies"): Ng & Russell's §5, the default. The paper's eq. (9) quotes
+//! the state-wise form (their §4): `Σ_{s∈S₀} min_{a≠a₁} p(E[V(s')|a₁] − E[V(s')|a])`. Combined
+//! with the policy set, as [`Objective::StateWise`]: for every policy `π_j` of the set, every
+//! route cell `s` and every other move `a` out of it, the expert's value from its successor
+//! against the value of moving to `s'_a` and following `π_j` from there. Measured on the 10×10
+//! staircase with a turn every 2 cells it is not better: the Legendre loop does not converge in
+//! 60 iterations (22 s: the LP grows by ~45 dense rows per policy), indicators need 18 (0.5 s)
+//! — so it stays selectable here, not the default.
+//!
+//! **Success (step 8) is strict.** "A reward function satisfying the expert's policy": the
+//! route's move must beat every other at every route cell by more than `STRICT_FACTOR` times
+//! the planner's tie tolerance. The LP maximises a *sum*, so many of its optima leave the
+//! route tied with other paths (`R = 0` satisfies the expert's policy non-strictly — Ng &
+//! Russell's degenerate solution); with indicators every cell the LP cannot tell apart sits at
+//! a bound, and paths through equal-reward cells tie exactly. Accepting the planner's
+//! tie-broken route there (as this loop did before) stopped the 10×10 indicator run after 7
+//! iterations with a margin of 3·10⁻⁹ — decided by solver noise and the planner's fixed move
+//! order — and on 15×15 the final model then did not even drive the route.
+//!
+//! **Tie-break of the LP.** The LP has many optimal α; which one a solver returns changes the
+//! next policy. A simplex solver (the paper's MATLAB-era setting, the reference's HiGHS
+//! prototype) returns a vertex, clarabel the centre of the optimal face. A 10⁻⁶ seeded
+//! perturbation of the objective makes the optimum a unique vertex. Without it (the centre)
+//! the Legendre loop is slower, not faster: 10×10, a turn every 5 cells, 200 iterations
+//! without convergence instead of 7. Coefficients no trajectory tells apart (indicators of
+//! cells no policy visits, `Δ_i = 0`) are decided by the perturbation alone — ±1 at random,
+//! or 0 at the centre; either way the indicator runs did not converge at 10×10.
+//!
 //! Its known weaknesses stay: the LP only compares whole-path values from one start, so it
-//! can cycle between policies it has seen, needs many iterations on routes with many turns,
-//! and with the indicator basis often does not converge at all.
+//! can cycle between policies it has seen and needs many iterations on routes with many
+//! turns; an order-6 Legendre reward cannot express a staircase with a turn every 2 cells
+//! beyond 10×10 at all (the exact method's lowest order is 8 at 15×15, 11 at 20×20).
 
 use super::exact::LpWork;
 use super::features::{Accumulator, PathWalker, SparseVec};
@@ -34,6 +68,41 @@ const STAY: u8 = 4;
 /// Size of the seeded objective tie-break, relative to the penalty objective's unit.
 const TIE_BREAK: f64 = 1e-6;
 
+/// Which objective step 5 maximises.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Objective {
+    /// Ng & Russell §5: `Σ_j p(V̂^E(s₀) − V̂^{π_j}(s₀))`, whole paths from the start only.
+    WholePath,
+    /// The paper's eq. (9) over the demonstration's states `S₀`, for every policy of the set:
+    /// `Σ_j Σ_{s∈S₀} min_{a≠a₁} p(V̂^E(s'_{a₁}) − V̂^{π_j}(s'_a))`.
+    StateWise,
+}
+
+/// How the paper's method runs (the choices its text leaves open).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PaperConfig {
+    pub objective: Objective,
+    /// Relative size of the seeded objective tie-break (0: none, the solver's own optimum).
+    pub tie_break: f64,
+    /// Success needs the route to be the unique optimum (a positive margin at every route
+    /// cell), not only the planner's tie-broken choice.
+    pub strict: bool,
+}
+
+impl Default for PaperConfig {
+    fn default() -> PaperConfig {
+        PaperConfig {
+            objective: Objective::WholePath,
+            tie_break: TIE_BREAK,
+            strict: true,
+        }
+    }
+}
+
+/// Success needs the route's move to beat every other at every route cell by more than this
+/// many times the planner's own tie tolerance (`planner::TIE · max|R|/(1 − γ)`).
+const STRICT_FACTOR: f64 = 10.0;
+
 pub(crate) fn learn(
     grid: &Grid,
     route: &Route,
@@ -42,6 +111,32 @@ pub(crate) fn learn(
     space_for: &dyn Fn(Option<u32>) -> RewardSpace,
     timer: Timer,
     progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
+) -> Result<Outcome, LearnError> {
+    learn_with(
+        grid,
+        route,
+        opts,
+        orders,
+        space_for,
+        timer,
+        progress,
+        PaperConfig::default(),
+    )
+}
+
+/// One `z` of the LP: `z ≤ p(Δ·α)` for every `Δ` of the group (the `min` over them).
+type Group = Vec<SparseVec>;
+
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn learn_with(
+    grid: &Grid,
+    route: &Route,
+    opts: &LearnOptions,
+    orders: &[Option<u32>],
+    space_for: &dyn Fn(Option<u32>) -> RewardSpace,
+    timer: Timer,
+    progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
+    cfg: PaperConfig,
 ) -> Result<Outcome, LearnError> {
     let n = grid.len();
     let nbr = grid.neighbour_table();
@@ -55,6 +150,23 @@ pub(crate) fn learn(
             expert[i] = m.index() as u8;
         }
     }
+    // S₀ for eq. (9): the route's cells with their move, `(cell, expert's successor,
+    // the other possible successors)`.
+    let demo_states: Vec<(usize, usize, Vec<usize>)> = route
+        .cells()
+        .windows(2)
+        .filter_map(|w| {
+            let s = grid.index(w[0])?;
+            let next = grid.index(w[1])?;
+            let others: Vec<usize> = nbr[s]
+                .iter()
+                .filter(|&&t| t != NONE && t as usize != next)
+                .map(|&t| t as usize)
+                .collect();
+            Some((s, next, others))
+        })
+        .filter(|(_, _, o)| !o.is_empty())
+        .collect();
     let mut planner = Planner::new(
         *grid,
         RewardTable::from_cells(&vec![0.0; n]),
@@ -73,6 +185,35 @@ pub(crate) fn learn(
         let mut walker = PathWalker::new(n);
         let mut acc = Accumulator::new(d);
         let f_expert = walker.features(&space, &nbr, &expert, start, gamma, &mut acc);
+        // V̂^E at the expert's successor of every demonstrated state.
+        let f_expert_next: Vec<SparseVec> = demo_states
+            .iter()
+            .map(|(_, next, _)| walker.features(&space, &nbr, &expert, *next, gamma, &mut acc))
+            .collect();
+        let mut groups: Vec<Group> = Vec::new();
+        let add_policy = |policy: &[u8],
+                          walker: &mut PathWalker,
+                          acc: &mut Accumulator,
+                          groups: &mut Vec<Group>| {
+            match cfg.objective {
+                Objective::WholePath => {
+                    let f = walker.features(&space, &nbr, policy, start, gamma, acc);
+                    groups.push(vec![difference(&f_expert, &f, d)]);
+                }
+                Objective::StateWise => {
+                    for ((_, _, others), fe) in demo_states.iter().zip(&f_expert_next) {
+                        let g: Group = others
+                            .iter()
+                            .map(|&t| {
+                                let f = walker.features(&space, &nbr, policy, t, gamma, acc);
+                                difference(fe, &f, d)
+                            })
+                            .collect();
+                        groups.push(g);
+                    }
+                }
+            }
+        };
         // Step 3: the seeded random first policy.
         let mut rng = SplitMix64::new(opts.seed);
         let random: Vec<u8> = (0..n)
@@ -87,14 +228,13 @@ pub(crate) fn learn(
                     .unwrap_or(STAY)
             })
             .collect();
-        let first = walker.features(&space, &nbr, &random, start, gamma, &mut acc);
-        let mut diffs = vec![difference(&f_expert, &first, d)];
+        add_policy(&random, &mut walker, &mut acc, &mut groups);
         // The LP has many optimal α; which one a solver returns changes the next policy. A
         // simplex solver returns a vertex, an interior-point one the centre of the optimal
         // face. A tiny seeded tie-break on the objective makes the optimum a unique vertex,
         // as the paper's (and most) LP-IRL implementations get — see the module docs.
         let tie: Vec<f64> = (0..d)
-            .map(|_| TIE_BREAK * (2.0 * rng.unit() - 1.0))
+            .map(|_| cfg.tie_break * (2.0 * rng.unit() - 1.0))
             .collect();
         let mut alpha = vec![0.0; d];
         let mut found = false;
@@ -108,15 +248,18 @@ pub(crate) fn learn(
                 ControlFlow::Continue(()) => {}
                 ControlFlow::Break(()) => return Err(LearnError::Cancelled),
             }
-            alpha = solve_penalty_lp(&diffs, d, &tie, timer, &mut work)?;
-            planner.set_rewards(space.table(&alpha));
+            alpha = solve_penalty_lp(&groups, d, &tie, timer, &mut work)?;
+            let table = space.table(&alpha);
+            let tol = crate::planner::TIE * STRICT_FACTOR * table.max_abs() / (1.0 - gamma);
+            planner.set_rewards(table);
             let plan = planner.route_from(route.start());
-            if plan.is_some_and(|p| p.reached_goal && p.path == route.cells()) {
+            let drives = plan.is_some_and(|p| p.reached_goal && p.path == route.cells());
+            if drives && (!cfg.strict || super::quality::route_margin(&planner, route) > tol) {
                 found = true;
                 break;
             }
-            let f = walker.features(&space, &nbr, planner.policy(), start, gamma, &mut acc);
-            diffs.push(difference(&f_expert, &f, d));
+            let policy = planner.policy().to_vec();
+            add_policy(&policy, &mut walker, &mut acc, &mut groups);
         }
         last = Some((order, space, alpha));
         if found {
@@ -147,9 +290,10 @@ fn difference(expert: &SparseVec, other: &SparseVec, d: usize) -> SparseVec {
     acc.take()
 }
 
-/// Step 5: `max Σ_j z_j`, `z_j ≤ Δ_j·α`, `z_j ≤ 2Δ_j·α`, `|α| ≤ 1`.
+/// Step 5: `max Σ_g z_g`, `z_g ≤ Δ·α` and `z_g ≤ 2Δ·α` for every `Δ` of group `g`,
+/// `|α| ≤ 1`.
 fn solve_penalty_lp(
-    diffs: &[SparseVec],
+    groups: &[Group],
     d: usize,
     tie: &[f64],
     timer: Timer,
@@ -160,13 +304,15 @@ fn solve_penalty_lp(
     for (k, t) in tie.iter().enumerate() {
         lp.set_cost(k, *t);
     }
-    let z0 = lp.vars(diffs.len(), -1.0);
-    for (j, delta) in diffs.iter().enumerate() {
-        for w in [1.0, 2.0] {
-            lp.le(
-                std::iter::once((z0 + j, 1.0)).chain(delta.terms().map(|(k, v)| (k, -w * v))),
-                0.0,
-            );
+    let z0 = lp.vars(groups.len(), -1.0);
+    for (j, group) in groups.iter().enumerate() {
+        for delta in group {
+            for w in [1.0, 2.0] {
+                lp.le(
+                    std::iter::once((z0 + j, 1.0)).chain(delta.terms().map(|(k, v)| (k, -w * v))),
+                    0.0,
+                );
+            }
         }
     }
     for k in 0..d {
@@ -184,4 +330,155 @@ fn solve_penalty_lp(
         ))));
     }
     Ok(sol.x[..d].to_vec())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::basis::{Basis, BasisKind};
+    use crate::learn::{OrderChoice, RewardChoice};
+    use crate::reward::RewardKind;
+    use crate::synth;
+
+    fn timer() -> Timer {
+        Timer {
+            clock: crate::learn::monotonic,
+        }
+    }
+
+    fn sparse(v: &[f64]) -> SparseVec {
+        let mut out = SparseVec::default();
+        for (k, x) in v.iter().enumerate() {
+            if *x != 0.0 {
+                out.idx.push(k as u32);
+                out.val.push(*x);
+            }
+        }
+        out
+    }
+
+    fn solve(groups: &[Group], d: usize) -> Vec<f64> {
+        solve_penalty_lp(groups, d, &vec![0.0; d], timer(), &mut LpWork::default()).unwrap()
+    }
+
+    #[test]
+    fn the_lp_maximises_the_penalised_difference_at_a_box_corner() {
+        // max p(α₀ − 2α₁) over |α| ≤ 1: α = (1, −1), worth 3.
+        let a = solve(&[vec![sparse(&[1.0, -2.0])]], 2);
+        assert!(
+            (a[0] - 1.0).abs() < 1e-6 && (a[1] + 1.0).abs() < 1e-6,
+            "{a:?}"
+        );
+    }
+
+    #[test]
+    fn the_penalty_makes_opposite_comparisons_cancel_at_zero() {
+        // p(α) + p(−α): −α for α ≥ 0, α for α < 0; without the penalty every α would be
+        // optimal, with it only α = 0.
+        let a = solve(&[vec![sparse(&[1.0])], vec![sparse(&[-1.0])]], 1);
+        assert!(a[0].abs() < 1e-6, "{a:?}");
+    }
+
+    #[test]
+    fn a_group_takes_the_minimum_of_its_comparisons() {
+        // max min(p(α₀), p(α₁ − α₀)): α₁ = 1, α₀ = ½, worth ½ (a sum would put α₀ anywhere).
+        let a = solve(&[vec![sparse(&[1.0, 0.0]), sparse(&[-1.0, 1.0])]], 2);
+        assert!(
+            (a[0] - 0.5).abs() < 1e-6 && (a[1] - 1.0).abs() < 1e-6,
+            "{a:?}"
+        );
+    }
+
+    fn run(
+        n: u32,
+        step: u32,
+        basis: BasisKind,
+        cfg: PaperConfig,
+        max_iterations: u32,
+    ) -> (Outcome, Grid, Route) {
+        let grid = Grid::unit(n, n).unwrap();
+        let route = Route::new(&grid, synth::staircase(&grid, step)).unwrap();
+        let opts = LearnOptions {
+            method: super::super::Method::Paper,
+            basis,
+            order: OrderChoice::Fixed(n.min(6)),
+            reward: RewardChoice::Position,
+            max_iterations,
+            ..LearnOptions::default()
+        };
+        let order = match basis {
+            BasisKind::Legendre => Some(n.min(6)),
+            BasisKind::Indicator => None,
+        };
+        let space_for = |o: Option<u32>| {
+            let b = match o {
+                Some(k) => Basis::legendre(&grid, k),
+                None => Basis::indicator(&grid),
+            };
+            RewardSpace::new(b, RewardKind::Position)
+        };
+        let out = learn_with(
+            &grid,
+            &route,
+            &opts,
+            &[order],
+            &space_for,
+            timer(),
+            &mut |_| ControlFlow::Continue(()),
+            cfg,
+        )
+        .unwrap();
+        (out, grid, route)
+    }
+
+    fn margin(out: &Outcome, grid: &Grid, route: &Route) -> f64 {
+        let mut p = Planner::new(*grid, out.space.table(&out.coeffs), 0.9, route.goal());
+        super::super::quality::route_margin(&p, route).min(
+            // And a fresh planner drives it.
+            if p.replan(route.start(), &[])
+                .is_ok_and(|r| r.reached_goal && r.path == route.cells())
+            {
+                f64::INFINITY
+            } else {
+                f64::NEG_INFINITY
+            },
+        )
+    }
+
+    #[test]
+    fn both_objectives_learn_a_small_staircase_strictly() {
+        for objective in [Objective::WholePath, Objective::StateWise] {
+            let cfg = PaperConfig {
+                objective,
+                ..PaperConfig::default()
+            };
+            let (out, grid, route) = run(5, 3, BasisKind::Legendre, cfg, 50);
+            assert_eq!(out.lowest_order, Some(5), "{objective:?}");
+            assert!(out.iterations < 50, "{objective:?}: {}", out.iterations);
+            assert!(margin(&out, &grid, &route) > 1e-3, "{objective:?}");
+        }
+    }
+
+    #[test]
+    fn a_tied_route_is_not_taken_for_success() {
+        // Indicators on the 5×5 staircase of two-cell steps: the first LP already makes the
+        // planner's tie-broken route the demonstration, with a margin of ~1e-8. The loop must
+        // go on: it stops only on a route the reward prefers beyond the planner's tolerance.
+        let (out, grid, route) = run(5, 2, BasisKind::Indicator, PaperConfig::default(), 40);
+        let m = margin(&out, &grid, &route);
+        let scale = out.space.table(&out.coeffs).max_abs() / (1.0 - 0.9);
+        assert!(
+            out.iterations == 40 || m > crate::planner::TIE * STRICT_FACTOR * scale,
+            "stopped after {} iterations with margin {m}",
+            out.iterations
+        );
+        assert!(out.iterations > 1);
+        // Not strict: the tie is accepted at once.
+        let loose = PaperConfig {
+            strict: false,
+            ..PaperConfig::default()
+        };
+        let (out, _, _) = run(5, 2, BasisKind::Indicator, loose, 40);
+        assert_eq!(out.iterations, 1);
+    }
 }
