@@ -325,7 +325,6 @@ enum Solved {
 
 /// A row of a program: a condition and the path its alternative is valued by (`None`: the
 /// target path), soft for an off-route cell.
-#[derive(Clone)]
 struct Row {
     cond: Condition,
     path: Option<SparseVec>,
@@ -408,6 +407,7 @@ impl<'p, 'a> Learner<'p, 'a> {
         order: Option<u32>,
         known: bool,
         more: bool,
+        fit: bool,
         progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
     ) -> Result<OrderResult, LearnError> {
         let p = self.problem;
@@ -510,150 +510,109 @@ impl<'p, 'a> Learner<'p, 'a> {
             None => vec![0.0; d],
         };
         let mut shaped = false;
-        // With a Legendre basis shaping runs first as squared-hinge fits (microseconds each).
-        // Only if their best reward still leaves a cell that never arrives or joins slowly, or
-        // a blocked step gone round poorly, the rounds run again as LPs from the state before
-        // the fits, and the LPs' reward is kept.
-        let before = dense_suits(space).then(|| {
-            (
-                rows.clone(),
-                weight.clone(),
-                self.soft_paths.clone(),
-                self.detour_paths.clone(),
-                self.route_paths.clone(),
-                best.clone(),
-                start.clone(),
-            )
-        });
-        for fit in [true, false] {
-            if fit && before.is_none() {
+        let fit = fit && dense_suits(space);
+        let mut shape_rounds = 0;
+        let mut stale = 0;
+        let mut shape_solves = 0;
+        let max_solves = if fit {
+            MAX_SHAPE_FITS
+        } else {
+            MAX_SHAPE_SOLVES
+        };
+        while shape_rounds < SHAPE_ROUNDS
+            && shape_solves < max_solves
+            && rounds < MAX_ROUNDS
+            && best.as_ref().is_none_or(|b| !b.1.ideal())
+        {
+            rounds += 1;
+            shape_solves += 1;
+            report(progress, Stage::Shaping, order, rounds)?;
+            let Solved::Point { alpha, .. } =
+                self.shape(space, &rows, &weight, limit, &start, fit)?
+            else {
+                break;
+            };
+            start.clone_from(&alpha);
+            let table = space.table(&alpha);
+            let tree_v = p.tree_values(&table);
+            self.planner.set_rewards(table);
+            // A fit pays for a route row's miss rather than forbidding it: a row counts as
+            // holding while it keeps a good part of its margin (the route is checked by
+            // planning below either way).
+            let keep = if fit { FIT_KEEP } else { 1.0 };
+            let cuts = self.cut_route(space, &conds, &tree_v, keep, &mut rows, &mut acc);
+            if cuts > 0 {
+                // Shaping found a way round a route row: cut it and shape again.
                 continue;
             }
-            if !fit {
-                if shaped && best.as_ref().is_some_and(|b| b.1.good()) {
-                    break;
-                }
-                // Below an order that will still be tried, the fits' reward stands: the LPs'
-                // rounds would refine a reward the search is about to leave.
-                if more && shaped {
-                    break;
-                }
-                if let Some(snapshot) = before.clone() {
-                    (
-                        rows,
-                        weight,
-                        self.soft_paths,
-                        self.detour_paths,
-                        self.route_paths,
-                        best,
-                        start,
-                    ) = snapshot;
-                    shaped = false;
-                }
+            if !self.reproduces() {
+                break;
             }
-            let mut shape_rounds = 0;
-            let mut stale = 0;
-            let mut shape_solves = 0;
-            let max_solves = if fit {
-                MAX_SHAPE_FITS
-            } else {
-                MAX_SHAPE_SOLVES
-            };
-            while shape_rounds < SHAPE_ROUNDS
-                && shape_solves < max_solves
-                && rounds < MAX_ROUNDS
-                && best.as_ref().is_none_or(|b| !b.1.ideal())
-            {
-                rounds += 1;
-                shape_solves += 1;
-                report(progress, Stage::Shaping, order, rounds)?;
-                let Solved::Point { alpha, .. } =
-                    self.shape(space, &rows, &weight, limit, &start, fit)?
-                else {
-                    break;
-                };
-                start.clone_from(&alpha);
-                let table = space.table(&alpha);
-                let tree_v = p.tree_values(&table);
-                self.planner.set_rewards(table);
-                // A fit pays for a route row's miss rather than forbidding it: a row counts as
-                // holding while it keeps a good part of its margin (the route is checked by
-                // planning below either way).
-                let keep = if fit { FIT_KEEP } else { 1.0 };
-                let cuts = self.cut_route(space, &conds, &tree_v, keep, &mut rows, &mut acc);
-                if cuts > 0 {
-                    // Shaping found a way round a route row: cut it and shape again.
-                    continue;
-                }
-                if !self.reproduces() {
-                    break;
-                }
 
-                shape_rounds += 1;
-                let behaviour = self.behaviour();
-                let improved = best.as_ref().is_none_or(|b| behaviour.key() < b.1.key());
-                if improved {
-                    best = Some((alpha, behaviour.clone()));
-                    shaped = true;
-                    stale = 0;
-                } else {
-                    stale += 1;
+            shape_rounds += 1;
+            let behaviour = self.behaviour();
+            let improved = best.as_ref().is_none_or(|b| behaviour.key() < b.1.key());
+            if improved {
+                best = Some((alpha, behaviour.clone()));
+                shaped = true;
+                stale = 0;
+            } else {
+                stale += 1;
+            }
+            if behaviour.ideal() || stale >= 2 {
+                break;
+            }
+            // A basis whose best reward so far has every cell arriving but some joining far
+            // later than a shortest way does not get there by further rounds (they refine
+            // detours and single cells, not the reward's shape): leave it to the next order.
+            if more
+                && best
+                    .as_ref()
+                    .is_some_and(|b| b.1.improper.is_empty() && b.1.excess_max > HOPELESS_EXCESS)
+            {
+                break;
+            }
+            // Where a cell goes astray, its soft row for that move also gets the path the cell
+            // actually takes; cells that never arrive weigh more.
+            for &s in &behaviour.improper {
+                weight[s] *= IMPROPER_WEIGHT;
+            }
+            for &(s, m) in &behaviour.astray {
+                let Some(c) = soft_conditions(p, s, Some(m)).pop() else {
+                    continue;
+                };
+                let path = self.walker.walk(&p.nbr, self.planner.policy(), c.target);
+                let f = path_features(space, &p.nbr, &path, p.gamma, &mut acc);
+                let pool = self.soft_paths.entry((s, m)).or_default();
+                if !pool.contains(&path) {
+                    pool.push(path);
                 }
-                if behaviour.ideal() || stale >= 2 {
-                    break;
-                }
-                // A basis whose best reward so far has every cell arriving but some joining far
-                // later than a shortest way does not get there by further rounds (they refine
-                // detours and single cells, not the reward's shape): leave it to the next order.
-                if more
-                    && best.as_ref().is_some_and(|b| {
-                        b.1.improper.is_empty() && b.1.excess_max > HOPELESS_EXCESS
-                    })
+                if !rows
+                    .iter()
+                    .any(|r| r.kind == RowKind::Soft && r.cond.s == s)
                 {
-                    break;
-                }
-                // Where a cell goes astray, its soft row for that move also gets the path the cell
-                // actually takes; cells that never arrive weigh more.
-                for &s in &behaviour.improper {
-                    weight[s] *= IMPROPER_WEIGHT;
-                }
-                for &(s, m) in &behaviour.astray {
-                    let Some(c) = soft_conditions(p, s, Some(m)).pop() else {
-                        continue;
-                    };
-                    let path = self.walker.walk(&p.nbr, self.planner.policy(), c.target);
-                    let f = path_features(space, &p.nbr, &path, p.gamma, &mut acc);
-                    let pool = self.soft_paths.entry((s, m)).or_default();
-                    if !pool.contains(&path) {
-                        pool.push(path);
-                    }
-                    if !rows
-                        .iter()
-                        .any(|r| r.kind == RowKind::Soft && r.cond.s == s)
-                    {
-                        // A cell outside the initial set (large grids): its target row too.
-                        rows.push(Row {
-                            cond: c,
-                            path: None,
-                            kind: RowKind::Soft,
-                        });
-                    }
+                    // A cell outside the initial set (large grids): its target row too.
                     rows.push(Row {
                         cond: c,
-                        path: Some(f),
+                        path: None,
                         kind: RowKind::Soft,
                     });
                 }
-                // Where a blocked plan leaves its virtual route, the move it takes must lose to
-                // the virtual route, valued by the path it actually drives round the block.
-                for &(scn, pos, m) in &behaviour.deviations {
-                    let Some(path) = self.detour_path_taken(scn, pos, m) else {
-                        continue;
-                    };
-                    let row = self.detour_row(space, scn, pos, m, &path, &mut acc);
-                    self.detour_paths.push((scn, pos, m, path));
-                    rows.extend(row);
-                }
+                rows.push(Row {
+                    cond: c,
+                    path: Some(f),
+                    kind: RowKind::Soft,
+                });
+            }
+            // Where a blocked plan leaves its virtual route, the move it takes must lose to
+            // the virtual route, valued by the path it actually drives round the block.
+            for &(scn, pos, m) in &behaviour.deviations {
+                let Some(path) = self.detour_path_taken(scn, pos, m) else {
+                    continue;
+                };
+                let row = self.detour_row(space, scn, pos, m, &path, &mut acc);
+                self.detour_paths.push((scn, pos, m, path));
+                rows.extend(row);
             }
         }
         report(progress, Stage::Verifying, order, rounds)?;
@@ -709,16 +668,6 @@ impl<'p, 'a> Learner<'p, 'a> {
                 };
                 fit_rows.push(g, w);
             });
-            let d = space.dim();
-            // The LP's box on the coefficients, as rows `α_k/limit − 1 ≤ 0` (and `−α_k`).
-            let mut e = vec![0.0; d];
-            for k in 0..d {
-                for sign in [1.0, -1.0] {
-                    e[k] = sign / limit;
-                    fit_rows.push_offset(-1.0, &e, HARD_WEIGHT);
-                }
-                e[k] = 0.0;
-            }
             let t0 = self.timer.now();
             // `λ` in the units of the margin-1 coefficients (of order `1/t*`).
             let lambda = FIT_LAMBDA * self.last_margin * self.last_margin;

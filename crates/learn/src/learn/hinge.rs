@@ -17,6 +17,13 @@ use nalgebra::{DMatrix, DVector};
 /// Newton steps at most (each changes which rows miss; a few usually suffice).
 const MAX_STEPS: usize = 60;
 
+/// The ridge added for definiteness, relative to the largest diagonal entry of the normal
+/// equations.
+const RIDGE: f64 = 1e-12;
+
+/// A Newton step that lowers the objective by less than this fraction of it ends the fit.
+const STALL: f64 = 1e-9;
+
 /// Bisection steps of the line search (`2⁻⁴⁰` of the step).
 const SEARCH_STEPS: usize = 40;
 
@@ -109,6 +116,7 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     let mut active = vec![false; m];
     let mut hess = vec![0.0; d * d];
     let mut steps = 0;
+    let mut full = false;
     while steps < MAX_STEPS {
         steps += 1;
         // The rows that miss at `α`, and the normal equations of the quadratic they make:
@@ -140,17 +148,40 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
             }
         }
         // Row-major upper triangle = column-major lower triangle, all the factorisation reads.
-        let mut h = DMatrix::from_column_slice(d, d, &hess);
-        if !changed && steps > 1 {
+        let h = DMatrix::from_column_slice(d, d, &hess);
+        if !changed && full {
             // The last step was a full one onto the minimiser of this very active set.
             break;
         }
-        for i in 0..d {
-            h[(i, i)] += lambda;
+        // The Newton step `δ = −(H + λI)⁻¹∇` with `∇ = (H + λI)α + Σ w b g` (the lower
+        // triangle of `h` is `H`). Where the factorisation fails (the active rows leave
+        // directions flat and λ is tiny), a ridge `μ` far below the rows' scale is added: the
+        // step stays a descent direction, and the line search is on the true objective.
+        let top = (0..d).map(|i| h[(i, i)]).fold(0.0_f64, f64::max);
+        let mut grad = -&b + lambda * &alpha;
+        for j in 0..d {
+            for i in j..d {
+                let hij = h[(i, j)];
+                grad[i] += hij * alpha[j];
+                if i != j {
+                    grad[j] += hij * alpha[i];
+                }
+            }
         }
-        let chol = h.cholesky()?;
-        let beta = chol.solve(&b);
-        let delta = &beta - &alpha;
+        let mut mu = 0.0;
+        let chol = loop {
+            let mut hm = h.clone();
+            for i in 0..d {
+                hm[(i, i)] += lambda + mu;
+            }
+            match hm.cholesky() {
+                Some(c) => break c,
+                None if mu == 0.0 => mu = (RIDGE * top).max(f64::MIN_POSITIVE),
+                None if mu < top => mu *= 100.0,
+                None => return None,
+            }
+        };
+        let delta = -chol.solve(&grad);
         if !delta.iter().all(|x| x.is_finite()) {
             return None;
         }
@@ -173,7 +204,24 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
             (d1, d2)
         };
         let tau = line_search(slopes);
+        // The objective before and after the step (from the row values already known).
+        let objective_at = |t: f64| -> f64 {
+            let mut f = 0.0;
+            for r in 0..m {
+                let zr = z[r] + t * slope[r];
+                if zr > 0.0 {
+                    f += rows.w[r] * zr * zr;
+                }
+            }
+            f + lambda * (alpha.dot(&alpha) + 2.0 * t * ad + t * t * dd)
+        };
+        let (f0, f1) = (objective_at(0.0), objective_at(tau));
         alpha += tau * &delta;
+        full = tau >= 1.0 - 1e-9;
+        if f0 - f1 <= STALL * f0 {
+            // Far below what changes any decision: flat directions only.
+            break;
+        }
         if tau * delta.norm() <= 1e-12 * (1.0 + alpha.norm()) {
             break;
         }

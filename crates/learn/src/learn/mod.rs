@@ -269,10 +269,6 @@ pub fn learn(
     let outcome = match opts.method {
         Method::Exact => {
             let problem = exact::Problem::new(grid, route, opts.gamma);
-            let mut learner = exact::Learner::new(&problem, timer);
-            let mut tried = Vec::new();
-            let mut rounds = 0;
-            let mut last: Option<(Option<u32>, RewardSpace, exact::OrderResult)> = None;
             // A route that passes beside itself has no position-only reward (proved in
             // `shortcut`): no LP can help, so only the cheapest order is solved, for a model.
             let orders = if kind == RewardKind::Position && shortcut.is_some() {
@@ -280,65 +276,38 @@ pub fn learn(
             } else {
                 &orders[..]
             };
-            // The lowest order that reproduces the route is found exactly. If the reward it
-            // allows leaves cells that never reach the destination or join the route slowly,
-            // up to `extra_orders` higher orders are tried for a reward that also behaves.
-            let mut lowest: Option<(Option<u32>, RewardSpace, exact::OrderResult, Quality)> = None;
-            let mut chosen: Option<(Option<u32>, RewardSpace, exact::OrderResult, Quality)> = None;
-            let mut extra = 0;
-            for (i, &order) in orders.iter().enumerate() {
-                if lowest.is_some() {
-                    if extra >= opts.extra_orders {
-                        break;
-                    }
-                    extra += 1;
-                }
-                let space = space_for(order);
-                tried.extend(order);
-                let known = lowest.is_some() && opts.basis == BasisKind::Legendre;
-                // Another order may still be tried after this one if it does not behave.
-                let more = i + 1 < orders.len() && extra < opts.extra_orders;
-                let r = learner.run(&space, order, known, more, progress)?;
-                rounds += r.rounds;
-                if !r.reproduces {
-                    if lowest.is_none() {
-                        last = Some((order, space, r));
-                    }
+            // With a Legendre basis the rewards are shaped by squared-hinge fits first
+            // ([`hinge`]); only if the reward found so does not behave — a cell never arrives
+            // or joins slowly, or a blocked step is gone round poorly — the search runs again
+            // shaping by LPs, and its reward is taken.
+            let mut work = exact::LpWork::default();
+            let mut rounds = 0;
+            let mut found = None;
+            for fit in [true, false] {
+                if fit && opts.basis != BasisKind::Legendre {
                     continue;
                 }
-                let q = Quality::measure(&mut learner.planner, grid, route);
-                let behaves = q.behaves();
-                let candidate = (order, space, r, q);
-                if lowest.is_none() {
-                    lowest = Some(candidate.clone());
-                    chosen = Some(candidate);
-                } else if chosen
-                    .as_ref()
-                    .is_some_and(|c| candidate.3.better_than(&c.3))
-                {
-                    chosen = Some(candidate);
-                }
-                if behaves {
+                let s = search_orders(&problem, orders, opts, &space_for, timer, fit, progress)?;
+                work.add(&s.work);
+                rounds += s.rounds;
+                let done = s.behaves;
+                found = Some(s);
+                if done {
                     break;
                 }
             }
-            let lowest_order = lowest.as_ref().map(|l| l.0);
-            let (order, space, r) = match chosen {
-                Some((o, sp, r, _)) => (o, sp, r),
-                // `orders` is never empty (validated), so one of the two is set.
-                None => match last {
-                    Some(l) => l,
-                    None => return Err(LearnError::Options("no order to try".into())),
-                },
+            let Some(s) = found else {
+                return Err(LearnError::Options("no order to try".into()));
             };
+            let (order, space, r) = s.chosen;
             Outcome {
                 order,
-                lowest_order: lowest_order.flatten(),
+                lowest_order: s.lowest_order,
                 space,
                 coeffs: r.coeffs,
                 iterations: rounds,
-                orders_tried: tried,
-                lp: learner.work,
+                orders_tried: s.tried,
+                lp: work,
                 shaped: r.shaped,
             }
         }
@@ -408,6 +377,104 @@ pub(crate) struct Outcome {
     pub orders_tried: Vec<u32>,
     pub lp: exact::LpWork,
     pub shaped: bool,
+}
+
+/// Orders above the lowest that reproduces which the search shaping by fits tries at most.
+const FIT_EXTRA_ORDERS: u32 = 2;
+
+/// What one search over the orders found.
+struct Searched {
+    chosen: (Option<u32>, RewardSpace, exact::OrderResult),
+    lowest_order: Option<u32>,
+    tried: Vec<u32>,
+    rounds: u32,
+    work: exact::LpWork,
+    /// The chosen reward behaves ([`Quality::behaves`]) and, shaping by fits, goes round
+    /// the blocked steps checked keeping the route ([`exact::OrderResult::detours_keep_route`]).
+    behaves: bool,
+}
+
+/// The order search: the lowest order that reproduces the route is found exactly; if the
+/// reward it allows does not behave, up to `extra_orders` higher orders are tried for one that
+/// does, and the best-behaved is kept.
+fn search_orders(
+    problem: &exact::Problem,
+    orders: &[Option<u32>],
+    opts: &LearnOptions,
+    space_for: &dyn Fn(Option<u32>) -> RewardSpace,
+    timer: Timer,
+    fit: bool,
+    progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
+) -> Result<Searched, LearnError> {
+    let (grid, route) = (problem.grid, problem.route);
+    let mut learner = exact::Learner::new(problem, timer);
+    let mut tried = Vec::new();
+    let mut rounds = 0;
+    let mut last: Option<(Option<u32>, RewardSpace, exact::OrderResult)> = None;
+    let mut lowest: Option<Option<u32>> = None;
+    let mut chosen: Option<(Option<u32>, RewardSpace, exact::OrderResult, Quality)> = None;
+    let mut extra = 0;
+    let ok = |r: &exact::OrderResult, q: &Quality| q.behaves() && (!fit || r.detours_keep_route);
+    // A fitted reward that behaves turns up within two orders of the lowest or not at all
+    // (measured on L routes, staircases and random routes): the LPs take it from there.
+    let extra_orders = if fit {
+        opts.extra_orders.min(FIT_EXTRA_ORDERS)
+    } else {
+        opts.extra_orders
+    };
+    for (i, &order) in orders.iter().enumerate() {
+        if lowest.is_some() {
+            if extra >= extra_orders {
+                break;
+            }
+            extra += 1;
+        }
+        let space = space_for(order);
+        tried.extend(order);
+        let known = lowest.is_some() && opts.basis == BasisKind::Legendre;
+        // Another order may still be tried after this one if it does not behave.
+        let more = i + 1 < orders.len() && extra < extra_orders;
+        let r = learner.run(&space, order, known, more, fit, progress)?;
+        rounds += r.rounds;
+        if !r.reproduces {
+            if lowest.is_none() {
+                last = Some((order, space, r));
+            }
+            continue;
+        }
+        let q = Quality::measure(&mut learner.planner, grid, route);
+        let behaves = ok(&r, &q);
+        let candidate = (order, space, r, q);
+        if lowest.is_none() {
+            lowest = Some(order);
+            chosen = Some(candidate);
+        } else if chosen.as_ref().is_some_and(|c| {
+            let (new, old) = (ok(&candidate.2, &candidate.3), ok(&c.2, &c.3));
+            (new && !old) || (new == old && candidate.3.better_than(&c.3))
+        }) {
+            chosen = Some(candidate);
+        }
+        if behaves {
+            break;
+        }
+    }
+    let behaves = chosen.as_ref().is_some_and(|c| ok(&c.2, &c.3));
+    let chosen = match chosen {
+        Some((o, sp, r, _)) => (o, sp, r),
+        // `orders` is never empty (validated), so one of the two is set.
+        None => match last {
+            Some(l) => l,
+            None => return Err(LearnError::Options("no order to try".into())),
+        },
+    };
+    Ok(Searched {
+        chosen,
+        lowest_order: lowest.flatten(),
+        tried,
+        rounds,
+        work: learner.work,
+        behaves,
+    })
 }
 
 fn ms(nanos: u128) -> f64 {
