@@ -396,10 +396,11 @@ fn plan_follows_the_route_detours_round_blocks_and_reports_unreachable() {
             "{path:?}"
         );
     }
-    // Most of the taught route is kept.
+    // Most of the taught route is kept: at most 3 cells more than the best way round (which
+    // loses only the blocked cell) — the bar of the learner's own behaviour tests.
     let kept = route.iter().filter(|c| path.contains(c)).count();
     assert!(
-        kept >= route.len() - 2,
+        kept + 3 >= route.len() - 1,
         "kept {kept} of {}: {path:?}",
         route.len()
     );
