@@ -24,6 +24,12 @@ const RIDGE: f64 = 1e-12;
 /// A Newton step that lowers the objective by less than this fraction of it ends the fit.
 const STALL: f64 = 1e-9;
 
+/// Coefficients beyond which a basis counts as large (order 6 has 36).
+const LARGE_BASIS: usize = 36;
+
+/// Newton steps at most for a large basis.
+const MAX_STEPS_LARGE: usize = 15;
+
 /// Bisection steps of the line search (`2⁻⁴⁰` of the step).
 const SEARCH_STEPS: usize = 40;
 
@@ -117,7 +123,14 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     let mut hess = vec![0.0; d * d];
     let mut steps = 0;
     let mut full = false;
-    while steps < MAX_STEPS {
+    // Large bases (high orders, where the shaping rarely settles anyway and the LPs take
+    // over) get fewer steps: each costs rows × d².
+    let max_steps = if d > LARGE_BASIS {
+        MAX_STEPS_LARGE
+    } else {
+        MAX_STEPS
+    };
+    while steps < max_steps {
         steps += 1;
         // The rows that miss at `α`, and the normal equations of the quadratic they make:
         // `(Σ w g gᵀ + λI) β = −Σ w b g` is the minimiser with that set fixed. The upper

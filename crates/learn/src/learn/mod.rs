@@ -279,7 +279,8 @@ pub fn learn(
             // With a Legendre basis the rewards are shaped by squared-hinge fits first
             // ([`hinge`]); only if the reward found so does not behave — a cell never arrives
             // or joins slowly, or a blocked step is gone round poorly — the search runs again
-            // shaping by LPs, and its reward is taken.
+            // shaping by LPs (on grids of up to `LP_SHAPING_MAX_CELLS`), and its reward is
+            // taken unless it behaves no better.
             let mut work = exact::LpWork::default();
             let mut rounds = 0;
             let mut found = None;
@@ -287,11 +288,26 @@ pub fn learn(
                 if fit && opts.basis != BasisKind::Legendre {
                     continue;
                 }
+                if !fit && found.is_some() && grid.len() > LP_SHAPING_MAX_CELLS {
+                    break;
+                }
                 let s = search_orders(&problem, orders, opts, &space_for, timer, fit, progress)?;
                 work.add(&s.work);
                 rounds += s.rounds;
                 let done = s.behaves;
-                found = Some(s);
+                // The LPs' search ran because the fits' reward does not behave: its reward is
+                // taken unless it does not behave either and the fits' is better.
+                let keep_fitted = found.as_ref().is_some_and(|f: &Searched| {
+                    !s.behaves
+                        && match (&f.quality, &s.quality) {
+                            (Some(fq), Some(sq)) => fq.better_than(sq),
+                            (Some(_), None) => true,
+                            _ => false,
+                        }
+                });
+                if !keep_fitted {
+                    found = Some(s);
+                }
                 if done {
                     break;
                 }
@@ -379,8 +395,11 @@ pub(crate) struct Outcome {
     pub shaped: bool,
 }
 
-/// Orders above the lowest that reproduces which the search shaping by fits tries at most.
-const FIT_EXTRA_ORDERS: u32 = 2;
+/// Cells up to which a search shaping by LPs follows one by fits whose reward does not
+/// behave. Beyond, the LPs' shaping costs seconds (every interior-point iteration is
+/// rows × d² on rows dense in the coefficients) and, measured on L routes of 30×30 to 100×100,
+/// ends no better behaved than the fits (100×100: worst join 14 moves late against the fits' 4).
+pub const LP_SHAPING_MAX_CELLS: usize = 2_500;
 
 /// What one search over the orders found.
 struct Searched {
@@ -392,6 +411,8 @@ struct Searched {
     /// The chosen reward behaves ([`Quality::behaves`]) and, shaping by fits, goes round
     /// the blocked steps checked keeping the route ([`exact::OrderResult::detours_keep_route`]).
     behaves: bool,
+    /// How the chosen reward behaves (`None`: no order reproduces the route).
+    quality: Option<Quality>,
 }
 
 /// The order search: the lowest order that reproduces the route is found exactly; if the
@@ -415,16 +436,9 @@ fn search_orders(
     let mut chosen: Option<(Option<u32>, RewardSpace, exact::OrderResult, Quality)> = None;
     let mut extra = 0;
     let ok = |r: &exact::OrderResult, q: &Quality| q.behaves() && (!fit || r.detours_keep_route);
-    // A fitted reward that behaves turns up within two orders of the lowest or not at all
-    // (measured on L routes, staircases and random routes): the LPs take it from there.
-    let extra_orders = if fit {
-        opts.extra_orders.min(FIT_EXTRA_ORDERS)
-    } else {
-        opts.extra_orders
-    };
     for (i, &order) in orders.iter().enumerate() {
         if lowest.is_some() {
-            if extra >= extra_orders {
+            if extra >= opts.extra_orders {
                 break;
             }
             extra += 1;
@@ -433,7 +447,7 @@ fn search_orders(
         tried.extend(order);
         let known = lowest.is_some() && opts.basis == BasisKind::Legendre;
         // Another order may still be tried after this one if it does not behave.
-        let more = i + 1 < orders.len() && extra < extra_orders;
+        let more = i + 1 < orders.len() && extra < opts.extra_orders;
         let r = learner.run(&space, order, known, more, fit, progress)?;
         rounds += r.rounds;
         if !r.reproduces {
@@ -459,6 +473,7 @@ fn search_orders(
         }
     }
     let behaves = chosen.as_ref().is_some_and(|c| ok(&c.2, &c.3));
+    let quality = chosen.as_ref().map(|c| c.3.clone());
     let chosen = match chosen {
         Some((o, sp, r, _)) => (o, sp, r),
         // `orders` is never empty (validated), so one of the two is set.
@@ -474,6 +489,7 @@ fn search_orders(
         rounds,
         work: learner.work,
         behaves,
+        quality,
     })
 }
 
