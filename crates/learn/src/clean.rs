@@ -15,9 +15,11 @@
 //!    not neighbours are bridged along the row or column between them, or — if they differ in
 //!    both — by the one L whose legs agree with the direction of travel before and after. A
 //!    gap longer than `max_gap`, or one the directions do not settle, is refused.
-//! 5. **Loops.** The off-centre sensor draws small loops at turns. A revisited cell erases the
-//!    loop since its first visit; an excursion from a cell into neighbours and back onto a cell
-//!    beside it that never goes deeper than `loop_radius` past those two cells is cut out.
+//! 5. **Loops.** The off-centre sensor draws small loops at turns. First, an excursion from a
+//!    cell into neighbours and back into it, or onto a cell beside it, that never goes deeper
+//!    than `loop_radius` past those two cells is cut out — even when it touches a cell the
+//!    route passed long before (a spiral that comes back beside itself). Then a revisited cell
+//!    erases the loop since its first visit: the robot really drove back into it.
 
 use crate::grid::{Cell, Grid};
 use crate::route::Route;
@@ -261,8 +263,10 @@ fn clean(grid: &Grid, pts: &[Pt], opts: &CleanOptions) -> Result<Cleaned, CleanE
     }
     let mut visits = hysteresis_cells(grid, &pos, opts);
     let gaps_bridged = bridge(grid, pts, &kept, &pos, &mut visits, opts)?;
-    let (visits, erased) = erase_loops(visits);
+    // Excursions first: a shallow sweep into a cell visited long before is not a revisit,
+    // and loop erasure would otherwise wipe out the real route since that first visit.
     let (visits, cut) = cut_excursions(grid, &pos, visits, opts);
+    let (visits, erased) = erase_loops(visits);
     let loops_removed = erased + cut;
     let cells: Vec<Cell> = visits.iter().map(|v| v.cell).collect();
     if cells.len() < 2 {
@@ -653,8 +657,12 @@ fn erase_loops(visits: Vec<Visit>) -> (Vec<Visit>, usize) {
     (out, erased)
 }
 
-/// Cuts excursions `c_i → … → c_j` (`c_j` beside `c_i`, `j ≥ i + 3`) whose samples never go
-/// deeper than the loop radius past the two cells `c_i`, `c_j`. Returns the path and how many
+/// Cuts excursions `c_i → … → c_j` — back into the same cell (`j ≥ i + 2`) or onto one beside
+/// it (`j ≥ i + 3`) — whose samples never go deeper than the loop radius past the two cells
+/// `c_i`, `c_j`. Such a run never comes near a cell centre other than theirs (the radius is
+/// capped below half a cell), so it is the sensor's sweep at a pivot, not travel. It runs
+/// before loop erasure: a sweep may touch a cell the route passed long before, and as a
+/// revisit it would erase the genuine loop since then. Returns the path and how many
 /// excursions were cut.
 fn cut_excursions(
     grid: &Grid,
@@ -671,18 +679,17 @@ fn cut_excursions(
     let mut count = 0;
     while i < v.len() {
         let mut cut = None;
-        for j in (i + 3..v.len()).rev() {
-            if !v[i].cell.is_adjacent(v[j].cell) {
+        // The farthest end: everything shallow in between goes at once.
+        for j in (i + 2..v.len()).rev() {
+            let returns = v[j].cell == v[i].cell;
+            if !(returns || (j >= i + 3 && v[i].cell.is_adjacent(v[j].cell))) {
                 continue;
             }
+            let (a, b) = (grid.bounds(v[i].cell), grid.bounds(v[j].cell));
             let shallow = v[i + 1..j].iter().all(|w| {
                 (w.first..=w.last).all(|k| {
                     let (x, y) = pos[k];
-                    rect_distance(grid.bounds(v[i].cell), x, y).min(rect_distance(
-                        grid.bounds(v[j].cell),
-                        x,
-                        y,
-                    )) <= radius
+                    rect_distance(a, x, y).min(rect_distance(b, x, y)) <= radius
                 })
             });
             if shallow {
@@ -691,7 +698,13 @@ fn cut_excursions(
             }
         }
         if let Some(j) = cut {
-            v.drain(i + 1..j);
+            if v[j].cell == v[i].cell {
+                // Back in the same cell: one visit from the first sample to the last.
+                v[i].last = v[j].last;
+                v.drain(i + 1..=j);
+            } else {
+                v.drain(i + 1..j);
+            }
             count += 1;
         }
         i += 1;
@@ -986,6 +999,90 @@ mod tests {
         // (3,1) is beside (3,0): that is a shortcut route; the cleaner must keep it anyway.
         let c = clean_track(&g, &centre_track(&g, &route), &CleanOptions::default()).unwrap();
         assert_eq!(c.route.cells(), &route[..]);
+    }
+
+    #[test]
+    fn a_sweep_into_a_much_earlier_cell_is_cut_not_erased() {
+        // A spiral that comes back beside itself: (1,1) lies beside (2,1), seven cells earlier.
+        // Pivoting in (1,1) from east to south, the sensor — 10 cm ahead of the centre plus a
+        // 10 cm loop, the documented limits — sweeps 6.4 cm into (2,1) (deeper than the 5 cm
+        // hysteresis, shallower than the loop radius; the 0.8 s pivot puts a sample at the
+        // sweep's deepest point). As a revisit of (2,1) it would erase the genuine loop
+        // (2,2) … (1,1).
+        let g = Grid::new(
+            4,
+            4,
+            Arena {
+                xmin: 0.0,
+                ymin: 0.0,
+                xmax: 1.6,
+                ymax: 1.6,
+            },
+        )
+        .unwrap();
+        let route = cells(&[
+            (2, 0),
+            (2, 1),
+            (2, 2),
+            (1, 2),
+            (0, 2),
+            (0, 1),
+            (1, 1),
+            (1, 0),
+            (0, 0),
+        ]);
+        let noise = TrackNoise {
+            sensor_offset: 0.1,
+            loop_radius: 0.1,
+            pivot: 0.8,
+            ..TrackNoise::clean()
+        };
+        let t = synth::track(&g, &route, &noise, &mut SplitMix64::new(1));
+        // The cause is really there: the cell sequence goes back into (2,1) after (1,1).
+        let pos: Vec<(f64, f64)> = t.iter().map(|p| (p.1, p.2)).collect();
+        let raw: Vec<Cell> = hysteresis_cells(&g, &pos, &CleanOptions::default())
+            .iter()
+            .map(|v| v.cell)
+            .collect();
+        let pivot = raw.iter().position(|&c| c == Cell::new(1, 1)).unwrap();
+        assert_eq!(raw[pivot + 1], Cell::new(2, 1), "{raw:?}");
+        let c = clean_track(&g, &t, &CleanOptions::default()).unwrap();
+        assert_eq!(c.route.cells(), &route[..]);
+        assert!(c.loops_removed >= 1);
+    }
+
+    #[test]
+    fn a_real_return_into_an_earlier_cell_is_erased() {
+        // Driving on from (2,1) through the centre of (3,1) and back: a real loop, erased.
+        let g = grid();
+        let driven = cells(&[
+            (0, 1),
+            (1, 1),
+            (2, 1),
+            (3, 1),
+            (3, 2),
+            (2, 2),
+            (2, 1),
+            (2, 0),
+        ]);
+        let mut t = vec![];
+        let mut time = 0.0;
+        for w in driven.windows(2) {
+            let (a, b) = (g.centre(w[0]), g.centre(w[1]));
+            for i in 0..10 {
+                let f = i as f64 / 10.0;
+                t.push((time, a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1)));
+                time += 0.1;
+            }
+        }
+        let end = g.centre(driven[driven.len() - 1]);
+        t.push((time, end.0, end.1));
+        let c = clean_track(&g, &t, &CleanOptions::default()).unwrap();
+        assert_eq!(
+            c.route.cells(),
+            &cells(&[(0, 1), (1, 1), (2, 1), (2, 0)])[..]
+        );
+        assert_eq!(c.loops_removed, 1);
     }
 
     #[test]

@@ -63,8 +63,17 @@ fn noise(rng: &mut SplitMix64) -> TrackNoise {
     }
 }
 
+/// 1000 random cases per run; `PROPTEST_CASES` asks for more (an explicit `cases` would
+/// otherwise override it).
+fn cases() -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1000)
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 1000, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(), .. ProptestConfig::default() })]
 
     #[test]
     fn noise_never_changes_the_cleaned_route(seed in any::<u64>(), induced in any::<bool>()) {
