@@ -10,7 +10,8 @@
 //! 2. **Arena.** Kept samples may lie up to `edge_tolerance` outside the arena (jitter along a
 //!    wall) and are then clamped onto it; beyond that the track is refused.
 //! 3. **Flicker.** ~2 cm jitter makes cells flicker at boundaries: the current cell changes
-//!    only when a sample lies inside another cell by at least the hysteresis margin.
+//!    only when a sample lies inside another cell by at least the hysteresis margin — past the
+//!    side it shares with a cell beside the current one, past every side of any other cell.
 //! 4. **Gaps.** When the sensor sees no landmark the track skips: consecutive cells that are
 //!    not neighbours are bridged along the row or column between them, or — if they differ in
 //!    both — by the one L whose legs agree with the direction of travel before and after. A
@@ -18,8 +19,9 @@
 //! 5. **Loops.** The off-centre sensor draws small loops at turns. First, an excursion from a
 //!    cell into neighbours and back into it, or onto a cell beside it, that never goes deeper
 //!    than `loop_radius` past those two cells is cut out — even when it touches a cell the
-//!    route passed long before (a spiral that comes back beside itself). Then a revisited cell
-//!    erases the loop since its first visit: the robot really drove back into it.
+//!    route passed long before (a spiral that comes back beside itself) — unless a gap in the
+//!    samples hides part of it. Then a revisited cell erases the loop since its first visit:
+//!    the robot really drove back into it.
 
 use crate::grid::{Cell, Grid};
 use crate::route::Route;
@@ -265,7 +267,8 @@ fn clean(grid: &Grid, pts: &[Pt], opts: &CleanOptions) -> Result<Cleaned, CleanE
     let gaps_bridged = bridge(grid, pts, &kept, &pos, &mut visits, opts)?;
     // Excursions first: a shallow sweep into a cell visited long before is not a revisit,
     // and loop erasure would otherwise wipe out the real route since that first visit.
-    let (visits, cut) = cut_excursions(grid, &pos, visits, opts);
+    let times: Vec<Option<f64>> = kept.iter().map(|&i| pts[i].t).collect();
+    let (visits, cut) = cut_excursions(grid, &pos, &times, visits, opts);
     let (visits, erased) = erase_loops(visits);
     let loops_removed = erased + cut;
     let cells: Vec<Cell> = visits.iter().map(|v| v.cell).collect();
@@ -338,6 +341,12 @@ fn drop_outliers(pts: &[Pt], opts: &CleanOptions) -> Result<(Vec<usize>, Vec<usi
 }
 
 /// Cells with hysteresis: the cell changes only when a sample is well inside another one.
+///
+/// Into a cell beside the current one, "well inside" is the margin past their shared side:
+/// jitter flickers across that side, not across the new cell's sides with third cells, and
+/// holding the old cell for a sample far from it (the sensor sweeping round a pivot near a
+/// corner of the new cell) would later record a diagonal jump the robot never made. Into
+/// any other cell (past a corner, or after a gap) it is the margin inside every side.
 fn hysteresis_cells(grid: &Grid, pos: &[(f64, f64)], opts: &CleanOptions) -> Vec<Visit> {
     let margin = opts
         .hysteresis
@@ -357,8 +366,13 @@ fn hysteresis_cells(grid: &Grid, pos: &[(f64, f64)], opts: &CleanOptions) -> Vec
             }),
             Some(v) if v.cell == raw => v.last = k,
             Some(v) => {
-                // On the arena's edge the outer side does not count: nothing lies beyond.
-                if depth_inside(grid.bounds(raw), x, y, &grid.arena()) >= margin {
+                let past = if v.cell.is_adjacent(raw) {
+                    rect_distance(grid.bounds(v.cell), x, y)
+                } else {
+                    // On the arena's edge the outer side does not count: nothing lies beyond.
+                    depth_inside(grid.bounds(raw), x, y, &grid.arena())
+                };
+                if past >= margin {
                     visits.push(Visit {
                         cell: raw,
                         first: k,
@@ -660,13 +674,16 @@ fn erase_loops(visits: Vec<Visit>) -> (Vec<Visit>, usize) {
 /// Cuts excursions `c_i → … → c_j` — back into the same cell (`j ≥ i + 2`) or onto one beside
 /// it (`j ≥ i + 3`) — whose samples never go deeper than the loop radius past the two cells
 /// `c_i`, `c_j`. Such a run never comes near a cell centre other than theirs (the radius is
-/// capped below half a cell), so it is the sensor's sweep at a pivot, not travel. It runs
+/// capped below half a cell), so it is the sensor's sweep at a pivot, not travel — provided
+/// the samples show all of it: across a gap in the samples the robot may have reached a cell
+/// centre unseen (a U-turn whose pivot falls in the gap), so such a run is kept. It runs
 /// before loop erasure: a sweep may touch a cell the route passed long before, and as a
 /// revisit it would erase the genuine loop since then. Returns the path and how many
 /// excursions were cut.
 fn cut_excursions(
     grid: &Grid,
     pos: &[(f64, f64)],
+    times: &[Option<f64>],
     visits: Vec<Visit>,
     opts: &CleanOptions,
 ) -> (Vec<Visit>, usize) {
@@ -686,12 +703,17 @@ fn cut_excursions(
                 continue;
             }
             let (a, b) = (grid.bounds(v[i].cell), grid.bounds(v[j].cell));
-            let shallow = v[i + 1..j].iter().all(|w| {
-                (w.first..=w.last).all(|k| {
-                    let (x, y) = pos[k];
-                    rect_distance(a, x, y).min(rect_distance(b, x, y)) <= radius
-                })
+            let seen = (v[i].last..v[j].first).all(|k| match (times[k], times[k + 1]) {
+                (Some(t0), Some(t1)) => t1 - t0 <= SHORT_GAP,
+                _ => true,
             });
+            let shallow = seen
+                && v[i + 1..j].iter().all(|w| {
+                    (w.first..=w.last).all(|k| {
+                        let (x, y) = pos[k];
+                        rect_distance(a, x, y).min(rect_distance(b, x, y)) <= radius
+                    })
+                });
             if shallow {
                 cut = Some(j);
                 break;
@@ -1083,6 +1105,89 @@ mod tests {
             &cells(&[(0, 1), (1, 1), (2, 1), (2, 0)])[..]
         );
         assert_eq!(c.loops_removed, 1);
+    }
+
+    /// A track from `(x, y)` points 0.1 s apart, `gap` seconds without samples before `after`.
+    fn timed(before: &[(f64, f64)], gap: f64, after: &[(f64, f64)]) -> Vec<(f64, f64, f64)> {
+        let mut t: Vec<(f64, f64, f64)> = before
+            .iter()
+            .enumerate()
+            .map(|(i, &(x, y))| (i as f64 * 0.1, x, y))
+            .collect();
+        let t0 = t.last().map_or(0.0, |p| p.0) + gap;
+        t.extend(
+            after
+                .iter()
+                .enumerate()
+                .map(|(i, &(x, y))| (t0 + i as f64 * 0.1, x, y)),
+        );
+        t
+    }
+
+    #[test]
+    fn a_sample_far_from_the_current_cell_ends_its_hold() {
+        // West along row 1, pivoting in (1,1) to go north. The sensor sweeps 6 cm into (0,1),
+        // then comes back through (1,1) and up near its boundary with (1,2) — 28 cm from
+        // (0,1) but only 3 cm from (1,2). A gap follows, then the robot is in (1,2) and goes
+        // on west into (0,2). Holding (0,1) until the gap would record a diagonal jump
+        // (0,1) → (1,2) whose corners (1,1) and (0,2) were both seen: refused as ambiguous.
+        let g = grid();
+        let mut before: Vec<(f64, f64)> =
+            (0..=10).map(|i| (1.25 - 0.05 * i as f64, 0.75)).collect();
+        before.extend([
+            (0.55, 0.8),
+            (0.44, 0.85),
+            (0.52, 0.95),
+            (0.7, 1.03),
+            (0.78, 0.97),
+        ]);
+        let mut after: Vec<(f64, f64)> = (0..=4).map(|i| (0.75, 1.07 + 0.045 * i as f64)).collect();
+        after.extend((1..=10).map(|i| (0.75 - 0.05 * i as f64, 1.25)));
+        after.extend([(0.25, 1.25); 8]);
+        let t = timed(&before, 0.7, &after);
+        let pos: Vec<(f64, f64)> = t.iter().map(|p| (p.1, p.2)).collect();
+        let raw: Vec<Cell> = hysteresis_cells(&g, &pos, &CleanOptions::default())
+            .iter()
+            .map(|v| v.cell)
+            .collect();
+        assert_eq!(
+            raw,
+            cells(&[(2, 1), (1, 1), (0, 1), (1, 1), (1, 2), (0, 2)]),
+            "back in (1,1) before the gap"
+        );
+        let c = clean_track(&g, &t, &CleanOptions::default()).unwrap();
+        assert_eq!(
+            c.route.cells(),
+            &cells(&[(2, 1), (1, 1), (1, 2), (0, 2)])[..]
+        );
+    }
+
+    #[test]
+    fn a_detour_whose_pivot_falls_in_a_gap_is_kept() {
+        // A U-turn (1,0) → (1,1) → (0,1) → (0,0). The pivot at the centre of (1,1) falls in a
+        // 1 s gap, and the leg through (0,1) runs 7 cm south of the centres (wander and
+        // jitter): every sample that is left lies within the loop radius (0.2 m) of (1,0) or
+        // (0,0). Only the gap hides that the robot reached a cell centre; it is not cut.
+        let g = grid();
+        let before: Vec<(f64, f64)> = (0..=6).map(|i| (0.75, 0.25 + 0.052 * i as f64)).collect();
+        let mut after: Vec<(f64, f64)> = (0..=9).map(|i| (0.7 - 0.05 * i as f64, 0.68)).collect();
+        after.extend([(0.15, 0.68), (0.17, 0.62), (0.2, 0.6), (0.25, 0.58)]);
+        after.extend((1..=6).map(|i| (0.25, 0.55 - 0.05 * i as f64)));
+        after.extend([(0.25, 0.25); 8]);
+        let t = timed(&before, 1.0, &after);
+        let c = clean_track(&g, &t, &CleanOptions::default()).unwrap();
+        assert_eq!(
+            c.route.cells(),
+            &cells(&[(1, 0), (1, 1), (0, 1), (0, 0)])[..]
+        );
+        // Seen without the gap, the same samples would be a shallow excursion: the gap decides.
+        let seen: Vec<(f64, f64, f64)> = t
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (i as f64 * 0.1, p.1, p.2))
+            .collect();
+        let c = clean_track(&g, &seen, &CleanOptions::default()).unwrap();
+        assert_eq!(c.route.cells(), &cells(&[(1, 0), (0, 0)])[..]);
     }
 
     #[test]
