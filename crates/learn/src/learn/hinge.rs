@@ -66,19 +66,6 @@ impl Rows {
         self.b.push(b);
     }
 
-    /// Reweights every row by `f(r, b_r + g_r·α)`.
-    pub fn reweight(&mut self, alpha: &[f64], f: impl Fn(usize, f64) -> f64) {
-        for r in 0..self.len() {
-            let z = self.b[r] + dot(self.row(r), alpha);
-            self.w[r] = f(r, z);
-        }
-    }
-
-    /// Weight of row `r`.
-    pub fn weight(&self, r: usize) -> f64 {
-        self.w[r]
-    }
-
     pub fn len(&self) -> usize {
         self.w.len()
     }
@@ -313,6 +300,18 @@ mod tests {
         rows.push(&[1.0], 3.0);
         let f = fit(&rows, &[5.0], 1e-12).unwrap();
         assert!((f.alpha[0] + 0.5).abs() < 1e-9, "{f:?}");
+    }
+
+    /// Rows with an offset: `5 − α ≤ 0` (weight 1) pulls up, `−1 + α/2 ≤ 0` (weight 4, a
+    /// box `α ≤ 2`) holds down; on `2 < α < 5` the objective `(5 − α)² + 4(α/2 − 1)²` is least
+    /// at `α = 3.5`.
+    #[test]
+    fn offset_rows_meet_their_closed_form() {
+        let mut rows = Rows::new(1);
+        rows.push_offset(5.0, &[-1.0], 1.0);
+        rows.push_offset(-1.0, &[0.5], 4.0);
+        let f = fit(&rows, &[0.0], 1e-12).unwrap();
+        assert!((f.alpha[0] - 3.5).abs() < 1e-9, "{f:?}");
     }
 
     /// Rows already met by the start cost nothing; the fit then only shrinks `α` as far as
