@@ -5,9 +5,11 @@
 //! beats that one by 1". The shaping LP pays `w·ξ` for a row that misses by `ξ`; this fit pays
 //! `w·max(0, 1 + g·α)²` and `λ‖α‖²`. The objective is convex, piecewise quadratic and
 //! differentiable, so Newton's method with the active rows held fixed, then an exact line
-//! search, ends in a handful of steps — each one dense `d × d` normal equations over the rows
-//! that miss, which costs a few microseconds where one interior-point solve of the same rows
-//! costs milliseconds. The fit has no hard rows: the route's rows get a weight large enough
+//! search, ends in a few to a few dozen steps — each one dense `d × d` normal equations over
+//! the rows that miss (rows × d² multiply-adds at dense speed, tens of microseconds for a
+//! 16-coefficient basis), where one interior-point iteration on the same rows costs about as
+//! many multiply-adds at sparse-factorisation speed and a solve takes 20 of them. The fit has
+//! no hard rows: the route's rows get a weight large enough
 //! that they keep most of their margin of 1, and the learner verifies the route by planning
 //! on the reward it returns (the LP's job, the proof that an order can or cannot reproduce a
 //! route, stays with the LP).
