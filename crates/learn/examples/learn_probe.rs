@@ -18,7 +18,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let r = Route::new(&g, synth::l_route(&g))?;
     for _ in 0..reps {
         let t = std::time::Instant::now();
-        let l = learn(&g, &r, &LearnOptions::default(), &mut |_| {
+        let trace = std::env::var_os("TRACE").is_some();
+        let mut last = t.elapsed();
+        let l = learn(&g, &r, &LearnOptions::default(), &mut |p| {
+            if trace {
+                let now = t.elapsed();
+                eprintln!(
+                    "  {:>8.3} ms (+{:.3}) {:?} order {:?} round {}",
+                    now.as_secs_f64() * 1e3,
+                    (now - last).as_secs_f64() * 1e3,
+                    p.stage,
+                    p.order,
+                    p.iteration
+                );
+                last = now;
+            }
             ControlFlow::Continue(())
         })?;
         let s = &l.summary;

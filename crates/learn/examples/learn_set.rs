@@ -1,7 +1,8 @@
 //! Times the default learner on a fixed set of routes (L routes, staircases, seeded random
-//! routes) and prints the quality of each: `learn_set`, or `ONLY=L30 learn_set` for one.
+//! routes) and prints the quality of each: `learn_set`, or `ONLY=L30 learn_set` for one,
+//! `ORDER=4 learn_set` at a fixed order.
 use apprentice_learn::grid::Grid;
-use apprentice_learn::learn::{LearnOptions, learn};
+use apprentice_learn::learn::{LearnOptions, OrderChoice, learn};
 use apprentice_learn::rng::SplitMix64;
 use apprentice_learn::route::Route;
 use apprentice_learn::synth;
@@ -32,7 +33,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let r = Route::new(&g, cells)?;
         let t = std::time::Instant::now();
-        let l = learn(&g, &r, &LearnOptions::default(), &mut |_| {
+        // `ORDER=n` fixes the order (to compare against `auto`).
+        let opts = match std::env::var("ORDER").ok().and_then(|o| o.parse().ok()) {
+            Some(n) => LearnOptions {
+                order: OrderChoice::Fixed(n),
+                ..LearnOptions::default()
+            },
+            None => LearnOptions::default(),
+        };
+        let l = learn(&g, &r, &opts, &mut |_| {
             ControlFlow::Continue(())
         })?;
         let ms = t.elapsed().as_secs_f64() * 1e3;

@@ -8,8 +8,11 @@
 //! graph (each cell has one successor), so its values are computed exactly in O(cells) — cycle
 //! values in closed form, then back-substitution along the trees feeding them. Improvement
 //! switches a cell's action only when it gains more than the tolerance, so it terminates. The
-//! optimum of the unblocked grid is computed once; a re-plan starts from it (blocking cells
-//! only lowers values, so most cells keep their action) and typically needs a few sweeps.
+//! optimum of the unblocked grid is computed once; a re-plan starts from it and solves only the
+//! cells whose optimal path ran through a newly blocked cell. Every other cell keeps its path,
+//! so its value cannot rise (blocking only removes options) nor fall (its path is still
+//! there): its value and move stay, exactly, and a re-plan typically needs a few sweeps over
+//! the cells upstream of the block.
 //!
 //! **Tie-break.** Among the moves whose value is within `TIE·scale` of the best (`scale` =
 //! largest |reward| / (1 − γ), `TIE` = 1e-10), the first in the order East, North, West, South.
@@ -88,6 +91,9 @@ pub struct Planner {
     seen_stamp: u32,
     path: Vec<Cell>,
     sweeps: u32,
+    /// The cells being solved, by index: all of them for the unblocked grid, those whose
+    /// unblocked path runs through a blocked cell for a re-plan.
+    active: Vec<u32>,
 }
 
 impl Planner {
@@ -124,6 +130,7 @@ impl Planner {
             seen_stamp: 0,
             path: Vec::with_capacity(n + 1),
             sweeps: 0,
+            active: Vec::with_capacity(n),
         };
         p.install(rewards);
         // Start from the greedy policy for the immediate reward, then iterate to the optimum.
@@ -159,6 +166,8 @@ impl Planner {
     fn solve_base(&mut self) {
         self.blocked.fill(false);
         self.use_work = false;
+        self.active.clear();
+        self.active.extend(0..self.grid.len() as u32);
         self.iterate();
         self.base_v.copy_from_slice(&self.v);
         self.base_pol.copy_from_slice(&self.pol);
@@ -343,9 +352,36 @@ impl Planner {
             return;
         }
         self.use_work = true;
-        // Warm start: keep every action that is still possible, replace the others by the
-        // best available move under the unblocked values.
         self.v.copy_from_slice(&self.base_v);
+        self.pol.copy_from_slice(&self.base_pol);
+        self.mark_upstream();
+        // Warm start on the cells to solve: keep every action that is still possible, replace
+        // the others by the best available move under the unblocked values.
+        for i in 0..self.active.len() {
+            let s = self.active[i] as usize;
+            let keep = self.base_pol[s];
+            if keep >= 4 || self.target(s, keep as usize).is_none() {
+                self.pol[s] = self.best_action(s).0;
+            }
+        }
+        for s in 0..self.grid.len() {
+            if self.blocked[s] {
+                // A blocked cell has no move; its value is that of staying (never read by a
+                // plan: every move into it is voided).
+                self.pol[s] = NO_ACTION;
+                self.v[s] = self.rewards.stay[s] / (1.0 - self.gamma);
+            }
+        }
+        self.iterate();
+    }
+
+    /// The re-plan of [`Planner::set_blocked`] solving every free cell, not only those
+    /// upstream of the block: the reference it must agree with.
+    #[cfg(test)]
+    fn set_blocked_solving_all(&mut self, blocked: &[Cell]) {
+        self.set_blocked(blocked);
+        self.v.copy_from_slice(&self.base_v);
+        self.active.clear();
         for s in 0..self.grid.len() {
             let keep = self.base_pol[s];
             self.pol[s] = if self.blocked[s] {
@@ -357,8 +393,57 @@ impl Planner {
             } else {
                 self.best_action(s).0
             };
+            // As before the upstream restriction: every cell evaluated (a blocked one at the
+            // value of staying), every free one improved.
+            self.active.push(s as u32);
         }
         self.iterate();
+    }
+
+    /// `active` := the free cells whose unblocked optimal path runs into a blocked cell (the
+    /// only ones whose value or move can change), in index order.
+    fn mark_upstream(&mut self) {
+        // `state`: 0 unknown, 1 on the current walk, 2 resolved clear, 3 resolved upstream.
+        self.state.fill(0);
+        self.active.clear();
+        for s in 0..self.grid.len() {
+            if self.state[s] != 0 {
+                continue;
+            }
+            self.stack.clear();
+            let mut u = s;
+            let upstream = loop {
+                match self.state[u] {
+                    2 => break false,
+                    3 => break true,
+                    // A cycle of the unblocked policy that no blocked cell is on.
+                    1 => break false,
+                    _ => {}
+                }
+                if self.blocked[u] {
+                    break true;
+                }
+                if u == self.goal {
+                    self.state[u] = 2;
+                    break false;
+                }
+                self.state[u] = 1;
+                self.stack.push(u as u32);
+                let a = self.base_pol[u];
+                match (a < 4).then(|| self.nbr[u][a as usize]) {
+                    Some(t) if t != NONE => u = t as usize,
+                    _ => break false,
+                }
+            };
+            while let Some(w) = self.stack.pop() {
+                self.state[w as usize] = if upstream { 3 } else { 2 };
+            }
+        }
+        for s in 0..self.grid.len() {
+            if self.state[s] == 3 && !self.blocked[s] && s != self.goal {
+                self.active.push(s as u32);
+            }
+        }
     }
 
     /// The cell index reached by move `a` from `s`, if the move is possible.
@@ -412,7 +497,8 @@ impl Planner {
         (NO_ACTION, max)
     }
 
-    /// Policy iteration on `self.pol`/`self.v` until no cell improves.
+    /// Policy iteration on `self.pol`/`self.v` over the `active` cells (the others' values
+    /// are final) until no cell improves.
     fn iterate(&mut self) {
         let n = self.grid.len();
         // Each improving sweep raises the value of at least one cell by more than the
@@ -423,7 +509,8 @@ impl Planner {
             self.evaluate();
             self.sweeps += 1;
             let mut changed = false;
-            for s in 0..n {
+            for i in 0..self.active.len() {
+                let s = self.active[i] as usize;
                 if s == self.goal || self.blocked[s] {
                     continue;
                 }
@@ -448,20 +535,28 @@ impl Planner {
                 break;
             }
         }
-        // Apply the documented tie-break to the converged values.
-        for s in 0..n {
+        // Apply the documented tie-break to the converged values. (A cell outside `active`
+        // already has it: its own move's value is unchanged and its others' can only have
+        // fallen.)
+        for i in 0..self.active.len() {
+            let s = self.active[i] as usize;
             if s != self.goal && !self.blocked[s] {
                 self.pol[s] = self.best_action(s).0;
             }
         }
     }
 
-    /// Exact values of the deterministic policy `self.pol` into `self.v`.
+    /// Exact values of the deterministic policy `self.pol` into `self.v` for the `active`
+    /// cells (the others' values are taken as they are).
     fn evaluate(&mut self) {
-        let n = self.grid.len();
         let g = self.gamma;
-        self.state.fill(0);
-        for s0 in 0..n {
+        // 0 to evaluate, 1 on the current walk, 2 known.
+        self.state.fill(2);
+        for &s in &self.active {
+            self.state[s as usize] = 0;
+        }
+        for i in 0..self.active.len() {
+            let s0 = self.active[i] as usize;
             if self.state[s0] != 0 {
                 continue;
             }
@@ -660,6 +755,37 @@ mod tests {
                 if !mask[s] {
                     assert!((p.values()[s] - oracle[s]).abs() < 1e-9);
                 }
+            }
+        }
+    }
+
+    /// A re-plan solves only the cells upstream of the block; solving every cell must give
+    /// the same moves and values (random rewards, random blocked sets, route-like and not).
+    #[test]
+    fn replan_upstream_only_matches_solving_every_cell() {
+        let g = Grid::unit(9, 7).unwrap();
+        let n = g.len();
+        for seed in 1..60u64 {
+            let r = RewardTable::from_cells(&lcg_rewards(n, seed));
+            let goal = Cell::new((seed % 9) as u32, (seed % 7) as u32);
+            let mut fast = Planner::new(g, r.clone(), 0.9, goal);
+            let mut full = fast.clone();
+            let mut x = seed;
+            let mut blocked = Vec::new();
+            for _ in 0..(1 + seed % 4) {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+                let c = g.cell(((x >> 33) as usize) % n).unwrap();
+                if c != goal && c != Cell::new(0, 0) {
+                    blocked.push(c);
+                }
+            }
+            let a = fast.replan(Cell::new(0, 0), &blocked).unwrap().path.to_vec();
+            full.set_blocked_solving_all(&blocked);
+            let b = full.rollout(0).path.to_vec();
+            assert_eq!(a, b, "seed {seed}, blocked {blocked:?}");
+            assert_eq!(fast.policy(), full.policy(), "seed {seed}");
+            for (s, (u, w)) in fast.values().iter().zip(full.values()).enumerate() {
+                assert!((u - w).abs() <= 1e-9 * (1.0 + w.abs()), "seed {seed} cell {s}");
             }
         }
     }

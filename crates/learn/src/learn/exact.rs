@@ -377,6 +377,42 @@ pub(crate) struct Learner<'p, 'a> {
     scenarios: Vec<Scenario>,
     /// Paths found to beat a virtual route: `(scenario, position of the cell, move, path)`.
     detour_paths: Vec<(usize, usize, Move, Path)>,
+    /// The last order's chosen coefficients at margin 1, with that basis's degrees: where the
+    /// next (containing) order starts shaping.
+    carry: Option<Carry>,
+}
+
+/// Coefficients of a Legendre reward space, to embed into a larger one.
+#[derive(Clone, Debug)]
+struct Carry {
+    degrees: (usize, usize),
+    alpha: Vec<f64>,
+}
+
+impl Carry {
+    /// The same reward in `space` (whose basis contains this one's): coefficient
+    /// `i·dy + j` of `P_i(x)P_j(y)`, per block of a directional reward. `None` if it does not
+    /// fit.
+    fn embed(&self, space: &RewardSpace) -> Option<Vec<f64>> {
+        let (dx, dy) = space.basis().degrees();
+        let (ox, oy) = self.degrees;
+        if ox > dx || oy > dy || ox * oy == 0 || self.alpha.len() % (ox * oy) != 0 {
+            return None;
+        }
+        let blocks = self.alpha.len() / (ox * oy);
+        if blocks * dx * dy != space.dim() {
+            return None;
+        }
+        let mut out = vec![0.0; space.dim()];
+        for b in 0..blocks {
+            for i in 0..ox {
+                for j in 0..oy {
+                    out[b * dx * dy + i * dy + j] = self.alpha[b * ox * oy + i * oy + j];
+                }
+            }
+        }
+        Some(out)
+    }
 }
 
 impl<'p, 'a> Learner<'p, 'a> {
@@ -395,6 +431,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             last_margin: REALISABLE,
             scenarios: scenarios(problem),
             detour_paths: Vec::new(),
+            carry: None,
         }
     }
 
@@ -504,11 +541,16 @@ impl<'p, 'a> Learner<'p, 'a> {
             let row = self.detour_row(space, *scn, *pos, *m, path, &mut acc);
             rows.extend(row);
         }
-        // Where shaping starts: the margin solution at margin 1.
-        let mut start: Vec<f64> = match &best {
-            Some((alpha, _)) => alpha.iter().map(|a| a / self.last_margin).collect(),
-            None => vec![0.0; d],
+        // Where shaping starts: the margin solution at margin 1, or (a contained basis
+        // already reproduced) the reward that order chose — in this basis too, and close to
+        // what shaping here ends at, so the fit needs few steps.
+        let mut start: Vec<f64> = match (&best, known.then_some(self.carry.as_ref()).flatten()) {
+            (Some((alpha, _)), _) => alpha.iter().map(|a| a / self.last_margin).collect(),
+            (None, Some(carry)) => carry.embed(space).unwrap_or_else(|| vec![0.0; d]),
+            (None, None) => vec![0.0; d],
         };
+        // Whether `best.0` is at margin 1 (shaped) or at `|α| ≤ 1` (the margin solution).
+        let mut best_at_margin_one = false;
         let mut shaped = false;
         let fit = fit && dense_suits(space);
         let mut shape_rounds = 0;
@@ -554,6 +596,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             let improved = best.as_ref().is_none_or(|b| behaviour.key() < b.1.key());
             if improved {
                 best = Some((alpha, behaviour.clone()));
+                best_at_margin_one = true;
                 shaped = true;
                 stale = 0;
             } else {
@@ -619,6 +662,17 @@ impl<'p, 'a> Learner<'p, 'a> {
         let Some((alpha, behaviour)) = best else {
             return Ok(fail(rounds, vec![0.0; d]));
         };
+        if space.basis().kind() == BasisKind::Legendre {
+            let at_one = if best_at_margin_one {
+                alpha.clone()
+            } else {
+                alpha.iter().map(|a| a / self.last_margin).collect()
+            };
+            self.carry = Some(Carry {
+                degrees: space.basis().degrees(),
+                alpha: at_one,
+            });
+        }
         let coeffs = scaled(&alpha);
         self.planner.set_rewards(space.table(&coeffs));
         let reproduces = self.reproduces();
@@ -672,6 +726,9 @@ impl<'p, 'a> Learner<'p, 'a> {
             // `λ` in the units of the margin-1 coefficients (of order `1/t*`).
             let lambda = FIT_LAMBDA * self.last_margin * self.last_margin;
             let fit = super::hinge::fit(&fit_rows, start, lambda);
+            if std::env::var_os("TRACE_FIT").is_some() {
+                eprintln!("fit d {} rows {} steps {:?} {:.3} ms", space.dim(), fit_rows.len(), fit.as_ref().map(|f| f.steps), self.timer.now().saturating_sub(t0).as_secs_f64()*1e3);
+            }
             self.work.fits += 1;
             self.work.nanos += self.timer.now().saturating_sub(t0).as_nanos();
             if let Some(fit) = fit {
