@@ -593,6 +593,9 @@ impl<'p, 'a> Learner<'p, 'a> {
 
             shape_rounds += 1;
             let behaviour = self.behaviour();
+            if std::env::var_os("TRACE_FIT").is_some() {
+                eprintln!("  order {order:?} behaviour improper {} slow {} stuck {} astray {} dev {} poor {} excess {}", behaviour.improper.len(), behaviour.slow, behaviour.stuck, behaviour.astray.len(), behaviour.deviations.len(), behaviour.detours_poor, behaviour.excess_max);
+            }
             let improved = best.as_ref().is_none_or(|b| behaviour.key() < b.1.key());
             if improved {
                 best = Some((alpha, behaviour.clone()));

@@ -109,7 +109,14 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     let mut z = vec![0.0; m];
     let mut slope = vec![0.0; m];
     let mut active = vec![false; m];
+    // The normal equations of the active rows, `H = Σ w g gᵀ` (upper triangle, row-major)
+    // and `b = −Σ w b_r g`, kept from step to step: a Newton step changes which rows miss
+    // for a few rows only, so only those are added or taken out.
     let mut hess = vec![0.0; d * d];
+    let mut b = DVector::<f64>::zeros(d);
+    let mut built = false;
+    // Rows whose side of the hinge changes within the step, for the line search.
+    let mut switching: Vec<usize> = Vec::with_capacity(m);
     let mut steps = 0;
     let mut full = false;
     // Large bases (high orders, where the shaping rarely settles anyway and the LPs take
@@ -121,22 +128,45 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     };
     while steps < max_steps {
         steps += 1;
-        // The rows that miss at `α`, and the normal equations of the quadratic they make:
-        // `(Σ w g gᵀ + λI) β = −Σ w b g` is the minimiser with that set fixed. The upper
-        // triangle is summed row by row over contiguous slices (it vectorises).
-        hess.fill(0.0);
-        let mut b = DVector::<f64>::zeros(d);
-        let mut changed = false;
+        // The rows that miss at `α`.
+        let mut changed = 0;
+        let mut on_count = 0;
         for r in 0..m {
-            let g = rows.row(r);
-            z[r] = rows.b[r] + dot(g, alpha.as_slice());
+            z[r] = rows.b[r] + dot(rows.row(r), alpha.as_slice());
             let on = z[r] > 0.0;
-            changed |= on != active[r];
-            active[r] = on;
-            if !on {
+            changed += usize::from(on != active[r]);
+            on_count += usize::from(on);
+        }
+        if changed == 0 && full {
+            // The last step was a full one onto the minimiser of this very active set.
+            break;
+        }
+        // `(H + λI) β = b` is the minimiser with the active set fixed. Rebuilt from scratch
+        // when more than half the rows that miss are new (then it costs no more), updated
+        // otherwise. The upper triangle is summed over contiguous slices (it vectorises).
+        let rebuild = !built || 2 * changed > on_count;
+        if rebuild {
+            hess.fill(0.0);
+            b.fill(0.0);
+        }
+        for r in 0..m {
+            let on = z[r] > 0.0;
+            let sign = if rebuild {
+                if !on {
+                    active[r] = false;
+                    continue;
+                }
+                1.0
+            } else if on == active[r] {
                 continue;
-            }
-            let w = rows.w[r];
+            } else if on {
+                1.0
+            } else {
+                -1.0
+            };
+            active[r] = on;
+            let g = rows.row(r);
+            let w = sign * rows.w[r];
             for i in 0..d {
                 let wi = w * g[i];
                 if wi == 0.0 {
@@ -149,16 +179,13 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
                 }
             }
         }
+        built = true;
         // Row-major upper triangle = column-major lower triangle, all the factorisation reads.
         let h = DMatrix::from_column_slice(d, d, &hess);
-        if !changed && full {
-            // The last step was a full one onto the minimiser of this very active set.
-            break;
-        }
-        // The Newton step `δ = −(H + λI)⁻¹∇` with `∇ = (H + λI)α + Σ w b g` (the lower
-        // triangle of `h` is `H`). Where the factorisation fails (the active rows leave
-        // directions flat and λ is tiny), a ridge `μ` far below the rows' scale is added: the
-        // step stays a descent direction, and the line search is on the true objective.
+        // The Newton step `δ = −(H + λI)⁻¹∇` with `∇ = (H + λI)α − b` (the lower triangle of
+        // `h` is `H`). Where the factorisation fails (the active rows leave directions flat
+        // and λ is tiny), a ridge `μ` far below the rows' scale is added: the step stays a
+        // descent direction, and the line search is on the true objective.
         let top = (0..d).map(|i| h[(i, i)]).fold(0.0_f64, f64::max);
         let mut grad = -&b + lambda * &alpha;
         for j in 0..d {
@@ -187,16 +214,33 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         if !delta.iter().all(|x| x.is_finite()) {
             return None;
         }
-        for (r, sl) in slope.iter_mut().enumerate() {
-            *sl = dot(rows.row(r), delta.as_slice());
-        }
+        // Along `α + τδ`, `τ ∈ [0, 1]`, a row is active throughout (its terms are summed
+        // once), never, or it switches: only those are looked at again by the search.
         let ad = alpha.dot(&delta);
         let dd = delta.dot(&delta);
-        // φ'(τ)/2 and φ''(τ)/2 along α + τδ: φ' is nondecreasing and piecewise linear
-        // (convex φ), negative at 0 unless α is already the minimum.
+        let (mut c1, mut c2) = (lambda * ad, lambda * dd);
+        let (mut f_const, mut f_lin, mut f_quad) = (0.0, 0.0, 0.0);
+        switching.clear();
+        for r in 0..m {
+            let sl = dot(rows.row(r), delta.as_slice());
+            slope[r] = sl;
+            let (at0, at1) = (z[r] > 0.0, z[r] + sl > 0.0);
+            if at0 && at1 {
+                let w = rows.w[r];
+                c1 += w * z[r] * sl;
+                c2 += w * sl * sl;
+                f_const += w * z[r] * z[r];
+                f_lin += 2.0 * w * z[r] * sl;
+                f_quad += w * sl * sl;
+            } else if at0 || at1 {
+                switching.push(r);
+            }
+        }
+        // φ'(τ)/2 and φ''(τ)/2 (φ convex, so φ' is nondecreasing and piecewise linear,
+        // negative at 0 unless α is already the minimum).
         let slopes = |tau: f64| -> (f64, f64) {
-            let (mut d1, mut d2) = (lambda * (ad + tau * dd), lambda * dd);
-            for r in 0..m {
+            let (mut d1, mut d2) = (c1 + tau * c2, c2);
+            for &r in &switching {
                 let zr = z[r] + tau * slope[r];
                 if zr > 0.0 {
                     d1 += rows.w[r] * zr * slope[r];
@@ -206,10 +250,10 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
             (d1, d2)
         };
         let tau = line_search(slopes);
-        // The objective before and after the step (from the row values already known).
+        // The objective before and after the step.
         let objective_at = |t: f64| -> f64 {
-            let mut f = 0.0;
-            for r in 0..m {
+            let mut f = f_const + t * f_lin + t * t * f_quad;
+            for &r in &switching {
                 let zr = z[r] + t * slope[r];
                 if zr > 0.0 {
                     f += rows.w[r] * zr * zr;
