@@ -57,6 +57,8 @@ proptest! {
         }
         // The model's own order is the lowest unless behaviour asked for more, and drives it.
         prop_assert!(s.order.unwrap() >= lowest);
+        // A Legendre reward is shaped by fits first: a shaped one counts them.
+        prop_assert!(!s.shaped || s.shaping_fits > 0, "shaped without fits: {:?}", s);
         let mut p = l.model.planner().unwrap();
         let plan = p.replan(route.start(), &[]).unwrap();
         prop_assert!(plan.reached_goal && plan.path == route.cells());
@@ -72,6 +74,8 @@ proptest! {
         let s = learn(&g, &route, &opts, &mut go).unwrap().summary;
         prop_assert!(s.reproduced, "{:?}", route.cells());
         prop_assert_eq!(s.order, None);
+        // Fits are for dense (Legendre) coefficients only: indicators shape by LPs.
+        prop_assert_eq!(s.shaping_fits, 0);
     }
 }
 

@@ -593,9 +593,6 @@ impl<'p, 'a> Learner<'p, 'a> {
 
             shape_rounds += 1;
             let behaviour = self.behaviour();
-            if std::env::var_os("TRACE_FIT").is_some() {
-                eprintln!("  order {order:?} behaviour improper {} slow {} stuck {} astray {} dev {} poor {} excess {}", behaviour.improper.len(), behaviour.slow, behaviour.stuck, behaviour.astray.len(), behaviour.deviations.len(), behaviour.detours_poor, behaviour.excess_max);
-            }
             let improved = best.as_ref().is_none_or(|b| behaviour.key() < b.1.key());
             if improved {
                 best = Some((alpha, behaviour.clone()));
@@ -729,9 +726,6 @@ impl<'p, 'a> Learner<'p, 'a> {
             // `λ` in the units of the margin-1 coefficients (of order `1/t*`).
             let lambda = FIT_LAMBDA * self.last_margin * self.last_margin;
             let fit = super::hinge::fit(&fit_rows, start, lambda);
-            if std::env::var_os("TRACE_FIT").is_some() {
-                eprintln!("fit d {} rows {} steps {:?} {:.3} ms", space.dim(), fit_rows.len(), fit.as_ref().map(|f| f.steps), self.timer.now().saturating_sub(t0).as_secs_f64()*1e3);
-            }
             self.work.fits += 1;
             self.work.nanos += self.timer.now().saturating_sub(t0).as_nanos();
             if let Some(fit) = fit {
@@ -1628,6 +1622,39 @@ mod tests {
             .unwrap();
             let q = &l.summary.quality;
             assert!(q.behaves(), "seed {seed}: {q:?}, route {:?}", route.cells());
+        }
+    }
+
+    /// A reward of a lower order embedded into a higher one is the same reward, cell by cell
+    /// and move by move (position and directional), on a grid that is not square.
+    #[test]
+    fn a_lower_order_reward_embeds_into_a_higher_one_unchanged() {
+        use super::Carry;
+        use crate::basis::Basis;
+        use crate::reward::{RewardKind, RewardSpace};
+        let g = Grid::unit(7, 4).unwrap();
+        let mut rng = SplitMix64::new(3);
+        for kind in [RewardKind::Position, RewardKind::Directional] {
+            for (low, high) in [(2, 3), (3, 6), (2, 5)] {
+                let small = RewardSpace::new(Basis::legendre(&g, low), kind);
+                let large = RewardSpace::new(Basis::legendre(&g, high), kind);
+                let alpha: Vec<f64> = (0..small.dim()).map(|_| rng.unit() - 0.5).collect();
+                let carry = Carry {
+                    degrees: small.basis().degrees(),
+                    alpha: alpha.clone(),
+                };
+                let embedded = carry.embed(&large).unwrap();
+                let (a, b) = (small.table(&alpha), large.table(&embedded));
+                for (x, y) in a.moves.iter().zip(&b.moves).chain(a.stay.iter().zip(&b.stay)) {
+                    assert!((x - y).abs() < 1e-12, "{kind:?} {low}->{high}: {x} vs {y}");
+                }
+                // Not into a smaller basis.
+                let back = Carry {
+                    degrees: large.basis().degrees(),
+                    alpha: embedded,
+                };
+                assert!(back.embed(&small).is_none());
+            }
         }
     }
 }

@@ -196,9 +196,12 @@ pub struct Summary {
     /// Exact: LP rounds over all orders tried. Paper: iterations of its loop over all orders.
     pub iterations: u32,
     pub total_ms: f64,
-    /// Time in the LP solver.
+    /// Time in the LP solver and in the shaping fits.
     pub lp_ms: f64,
+    /// Interior-point LP solves (clarabel).
     pub lp_solves: u32,
+    /// Shaping fits solved in place of LPs ([`hinge`]; exact method, Legendre basis).
+    pub shaping_fits: u32,
     /// Orders tried, in order.
     pub orders_tried: Vec<u32>,
     /// The lowest order that reproduces the route (`order` is higher only when that one's
@@ -351,6 +354,7 @@ pub fn learn(
         total_ms,
         lp_ms,
         lp_solves: outcome.lp.solves,
+        shaping_fits: outcome.lp.fits,
         orders_tried: outcome.orders_tried.clone(),
         lowest_order: outcome.lowest_order,
         margin: Some(quality.margin).filter(|m| m.is_finite()),
