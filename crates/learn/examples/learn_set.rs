@@ -41,9 +41,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             },
             None => LearnOptions::default(),
         };
-        let l = learn(&g, &r, &opts, &mut |_| {
-            ControlFlow::Continue(())
-        })?;
+        let l = learn(&g, &r, &opts, &mut |_| ControlFlow::Continue(()))?;
         let ms = t.elapsed().as_secs_f64() * 1e3;
         total += ms;
         let q = &l.summary.quality;

@@ -401,46 +401,49 @@ impl Planner {
     }
 
     /// `active` := the free cells whose unblocked optimal path runs into a blocked cell (the
-    /// only ones whose value or move can change), in index order.
+    /// only ones whose value or move can change): a breadth-first search from the blocked
+    /// cells up the unblocked policy's tree, so each cell comes after the one its path
+    /// continues to — the order in which improvement sees the new values soonest.
     fn mark_upstream(&mut self) {
-        // `state`: 0 unknown, 1 on the current walk, 2 resolved clear, 3 resolved upstream.
-        self.state.fill(0);
         self.active.clear();
+        // `state`: 1 seen.
+        self.state.fill(0);
+        let mut head = self.active.len();
         for s in 0..self.grid.len() {
-            if self.state[s] != 0 {
-                continue;
-            }
-            self.stack.clear();
-            let mut u = s;
-            let upstream = loop {
-                match self.state[u] {
-                    2 => break false,
-                    3 => break true,
-                    // A cycle of the unblocked policy that no blocked cell is on.
-                    1 => break false,
-                    _ => {}
-                }
-                if self.blocked[u] {
-                    break true;
-                }
-                if u == self.goal {
-                    self.state[u] = 2;
-                    break false;
-                }
-                self.state[u] = 1;
-                self.stack.push(u as u32);
-                let a = self.base_pol[u];
-                match (a < 4).then(|| self.nbr[u][a as usize]) {
-                    Some(t) if t != NONE => u = t as usize,
-                    _ => break false,
-                }
-            };
-            while let Some(w) = self.stack.pop() {
-                self.state[w as usize] = if upstream { 3 } else { 2 };
+            if self.blocked[s] {
+                self.state[s] = 1;
+                self.stack.push(s as u32);
             }
         }
-        for s in 0..self.grid.len() {
-            if self.state[s] == 3 && !self.blocked[s] && s != self.goal {
+        // The blocked cells seed the search (from `stack`), the cells found go to `active`.
+        let seeds = std::mem::take(&mut self.stack);
+        for &b in &seeds {
+            self.push_feeders(b as usize);
+        }
+        self.stack = seeds;
+        self.stack.clear();
+        while head < self.active.len() {
+            let t = self.active[head] as usize;
+            head += 1;
+            self.push_feeders(t);
+        }
+    }
+
+    /// Appends to `active` the unseen free cells whose unblocked move leads into `t`.
+    #[inline]
+    fn push_feeders(&mut self, t: usize) {
+        for a in 0..4 {
+            let s = self.nbr[t][a];
+            if s == NONE {
+                continue;
+            }
+            let s = s as usize;
+            if self.state[s] != 0 || s == self.goal {
+                continue;
+            }
+            let m = self.base_pol[s];
+            if m < 4 && self.nbr[s][m as usize] == t as u32 {
+                self.state[s] = 1;
                 self.active.push(s as u32);
             }
         }
@@ -498,7 +501,11 @@ impl Planner {
     }
 
     /// Policy iteration on `self.pol`/`self.v` over the `active` cells (the others' values
-    /// are final) until no cell improves.
+    /// are final) until no cell improves. The improvement sweep writes each cell's new value
+    /// as it goes (Gauss–Seidel), so a cell later in the sweep — upstream, in a re-plan's
+    /// order — sees the change at once: about half the sweeps. It still ends only on a sweep
+    /// that changes nothing, right after an exact evaluation, so the policy is greedy for its
+    /// own exact values: optimal.
     fn iterate(&mut self) {
         let n = self.grid.len();
         // Each improving sweep raises the value of at least one cell by more than the
@@ -529,6 +536,9 @@ impl Planner {
                 if a != cur && q > cur_q + self.tol {
                     self.pol[s] = a;
                     changed = true;
+                    self.v[s] = q;
+                } else if cur_q.is_finite() {
+                    self.v[s] = cur_q;
                 }
             }
             if !changed || self.sweeps >= cap {
@@ -760,7 +770,8 @@ mod tests {
     }
 
     /// A re-plan solves only the cells upstream of the block; solving every cell must give
-    /// the same moves and values (random rewards, random blocked sets, route-like and not).
+    /// the same moves and values, and the values those of brute-force value iteration
+    /// (random rewards, random blocked sets).
     #[test]
     fn replan_upstream_only_matches_solving_every_cell() {
         let g = Grid::unit(9, 7).unwrap();
@@ -779,13 +790,28 @@ mod tests {
                     blocked.push(c);
                 }
             }
-            let a = fast.replan(Cell::new(0, 0), &blocked).unwrap().path.to_vec();
+            let a = fast
+                .replan(Cell::new(0, 0), &blocked)
+                .unwrap()
+                .path
+                .to_vec();
             full.set_blocked_solving_all(&blocked);
             let b = full.rollout(0).path.to_vec();
             assert_eq!(a, b, "seed {seed}, blocked {blocked:?}");
             assert_eq!(fast.policy(), full.policy(), "seed {seed}");
+            let mut mask = vec![false; n];
+            for b in &blocked {
+                mask[g.index(*b).unwrap()] = true;
+            }
+            let oracle = value_iteration(&g, &r, 0.9, g.index(goal).unwrap(), &mask);
             for (s, (u, w)) in fast.values().iter().zip(full.values()).enumerate() {
-                assert!((u - w).abs() <= 1e-9 * (1.0 + w.abs()), "seed {seed} cell {s}");
+                assert!(
+                    (u - w).abs() <= 1e-9 * (1.0 + w.abs()),
+                    "seed {seed} cell {s}"
+                );
+                if !mask[s] {
+                    assert!((u - oracle[s]).abs() < 1e-9, "seed {seed} cell {s}: oracle");
+                }
             }
         }
     }

@@ -1645,7 +1645,12 @@ mod tests {
                 };
                 let embedded = carry.embed(&large).unwrap();
                 let (a, b) = (small.table(&alpha), large.table(&embedded));
-                for (x, y) in a.moves.iter().zip(&b.moves).chain(a.stay.iter().zip(&b.stay)) {
+                for (x, y) in a
+                    .moves
+                    .iter()
+                    .zip(&b.moves)
+                    .chain(a.stay.iter().zip(&b.stay))
+                {
                     assert!((x - y).abs() < 1e-12, "{kind:?} {low}->{high}: {x} vs {y}");
                 }
                 // Not into a smaller basis.
