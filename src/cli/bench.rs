@@ -4,7 +4,7 @@
 
 use super::learn::{Bad, bad};
 use apprentice_learn::basis::BasisKind;
-use apprentice_learn::fig5::{self, Fig5Options};
+use apprentice_learn::fig5::{self, Fig5Options, RouteFamily};
 use apprentice_learn::learn::{Method, OrderChoice};
 use apprentice_learn::model::write_atomic;
 use std::io::{IsTerminal, Write};
@@ -25,15 +25,23 @@ pub struct Args {
     /// Learns per configuration (the median is reported).
     #[arg(long, default_value_t = 3)]
     repeats: u32,
-    /// Cells between turns of the staircase route.
-    #[arg(long, default_value_t = 2)]
-    step: u32,
-    /// Legendre order of the paper's method: a number (the paper: 6) or auto.
-    #[arg(long, default_value = "6")]
+    /// Turns of the staircase route, its legs scaled with the grid (the same shape on every
+    /// size).
+    #[arg(long, default_value_t = 3, conflicts_with = "step")]
+    turns: u32,
+    /// Instead of --turns: a staircase with a turn every this many cells (more turns on
+    /// larger grids).
+    #[arg(long)]
+    step: Option<u32>,
+    /// Legendre order of the paper's method: auto (2, 3, … as the paper) or a number.
+    #[arg(long, default_value = "auto")]
     paper_order: String,
-    /// The paper's method gives up after this many iterations per order.
+    /// The paper's method gives up after this many iterations (indicator basis, fixed order).
     #[arg(long, default_value_t = 200)]
     max_iterations: u32,
+    /// The paper's method with --paper-order auto: iterations per order before the next.
+    #[arg(long, default_value_t = 15)]
+    order_iterations: u32,
     /// Discount factor.
     #[arg(long, default_value_t = 0.9)]
     gamma: f64,
@@ -85,10 +93,14 @@ fn bench(args: &Args) -> Result<(), Bad> {
         methods,
         bases,
         repeats: if args.quick { 1 } else { args.repeats.max(1) },
-        step: args.step,
+        route: match args.step {
+            Some(step) => RouteFamily::Step(step),
+            None => RouteFamily::Turns(args.turns),
+        },
         paper_order,
         gamma: args.gamma,
         max_iterations: args.max_iterations,
+        order_iterations: args.order_iterations,
         ..Fig5Options::default()
     };
     let tty = std::io::stderr().is_terminal();

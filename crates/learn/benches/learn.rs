@@ -3,7 +3,7 @@
 //!   median, 30×30 ≤ 30 ms, 100×100 ≤ 2 s with peak memory ≤ 200 MB;
 //! * re-plan with one new blocked cell: ≤ 1 ms at 10×10, ≤ 20 ms at 100×100;
 //! * the paper's method on a route with many turns: Legendre ≥ 6× faster than the indicator
-//!   basis at 10×10, the gap growing with the number of states (5×5, 10×10, 15×15).
+//!   basis at 10×10, the gap growing with the number of states (5×5 … 20×20).
 //!
 //! The 100×100 learn takes tens of seconds per run; it runs only with
 //! `APPRENTICE_BENCH_LARGE=1`, first, and then also prints the process's peak memory
@@ -104,29 +104,32 @@ fn replan(c: &mut Criterion) {
     group.finish();
 }
 
-/// The paper's method, order 6, on the staircase of its Fig. 5 (a turn every 2 cells: order 6
-/// can express it up to 10×10 only) and on one with a turn every 5 cells (order 6 can express
-/// it up to 20×20).
+/// The paper's method on its Fig. 5 route, as `apprentice bench` runs it: the staircase with 3
+/// turns, legs scaled with the grid; Legendre order `auto` as the paper finds it (2, 3, …, 15
+/// iterations each), the indicator basis with 200 iterations (it runs into that limit from
+/// 15×15 on).
 fn paper(c: &mut Criterion) {
     let mut group = c.benchmark_group("learn/paper");
     group.sample_size(10);
-    for (step, sizes) in [(2u32, &[5u32, 10, 15][..]), (5, &[10, 15][..])] {
-        for &n in sizes {
-            let g = Grid::unit(n, n).unwrap();
-            let r = Route::new(&g, synth::staircase(&g, step)).unwrap();
-            for basis in [BasisKind::Legendre, BasisKind::Indicator] {
-                let opts = LearnOptions {
-                    method: Method::Paper,
-                    basis,
-                    order: OrderChoice::Fixed(6.min(n)),
-                    ..LearnOptions::default()
-                };
-                group.bench_with_input(
-                    BenchmarkId::new(format!("step{step}/{}", basis.name()), format!("{n}x{n}")),
-                    &opts,
-                    |b, o| b.iter(|| learn_model(&g, &r, o)),
-                );
-            }
+    for n in [5u32, 10, 15, 20] {
+        let g = Grid::unit(n, n).unwrap();
+        let r = Route::new(&g, synth::staircase_turns(&g, 3)).unwrap();
+        for (basis, order, max_iterations) in [
+            (BasisKind::Legendre, OrderChoice::Auto { max: None }, 15),
+            (BasisKind::Indicator, OrderChoice::Auto { max: None }, 200),
+        ] {
+            let opts = LearnOptions {
+                method: Method::Paper,
+                basis,
+                order,
+                max_iterations,
+                ..LearnOptions::default()
+            };
+            group.bench_with_input(
+                BenchmarkId::new(format!("turns3/{}", basis.name()), format!("{n}x{n}")),
+                &opts,
+                |b, o| b.iter(|| learn_model(&g, &r, o)),
+            );
         }
     }
     group.finish();

@@ -1,6 +1,8 @@
 //! Probe: the paper's method and the exact method on staircases, one run each (release).
 //! `paper_probe SIZES STEPS [all|exact|paper]`, e.g. `paper_probe 5,10,15 2,5 paper`;
-//! `MAXIT=n` caps the paper's iterations, `REVERSE=1` drives the staircase backwards.
+//! `MAXIT=n` caps the paper's iterations (per order), `REVERSE=1` drives the staircase
+//! backwards, `TURNS=1` reads STEPS as numbers of turns (`synth::staircase_turns`),
+//! `ORDER=auto|n` sets the paper's Legendre order (default 6), `SEED`, `GAMMA`.
 use apprentice_learn::basis::BasisKind;
 use apprentice_learn::grid::Grid;
 use apprentice_learn::learn::{LearnOptions, Method, OrderChoice, RewardChoice, learn};
@@ -22,7 +24,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for &n in &sizes {
         let g = Grid::unit(n, n)?;
         for &step in &steps {
-            let mut cells = synth::staircase(&g, step);
+            // TURNS=1: the second argument is a number of turns (the shape scaled to the grid).
+            let mut cells = if std::env::var("TURNS").is_ok_and(|v| v == "1") {
+                synth::staircase_turns(&g, step)
+            } else {
+                synth::staircase(&g, step)
+            };
             if std::env::var("REVERSE").is_ok_and(|v| v == "1") {
                 cells.reverse();
             }
@@ -47,12 +54,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 ));
             }
             if what == "all" || what == "paper" {
-                configs.push((
-                    "paper L6",
-                    Method::Paper,
-                    BasisKind::Legendre,
-                    OrderChoice::Fixed(6.min(n)),
-                ));
+                // ORDER=auto or a number: the paper's Legendre order (default 6).
+                let order = match std::env::var("ORDER").ok().as_deref() {
+                    Some("auto") => OrderChoice::Auto { max: None },
+                    Some(k) => OrderChoice::Fixed(k.parse::<u32>().unwrap_or(6).min(n)),
+                    None => OrderChoice::Fixed(6.min(n)),
+                };
+                configs.push(("paper L", Method::Paper, BasisKind::Legendre, order));
                 configs.push((
                     "paper ind",
                     Method::Paper,
@@ -68,6 +76,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     reward: RewardChoice::Position,
                     extra_orders: 0,
                     max_iterations,
+                    seed: std::env::var("SEED")
+                        .ok()
+                        .and_then(|v| v.parse().ok())
+                        .unwrap_or(1),
+                    gamma: std::env::var("GAMMA")
+                        .ok()
+                        .and_then(|v| v.parse().ok())
+                        .unwrap_or(0.9),
                     ..LearnOptions::default()
                 };
                 let t = std::time::Instant::now();

@@ -1,9 +1,13 @@
 //! The paper's timing figure (Fig. 5): number of states against total learning time,
 //! iterations and optimiser time, for both bases and both methods, on a route with many turns.
 //!
-//! Each configuration learns the same route — a staircase from the south-west corner with a
-//! turn every `step` cells, "the path with the maximum number of permissible turns" — on
-//! square grids of growing size; the time of a configuration is the median over the repeats.
+//! Each configuration learns the same route — by default a staircase from the south-west to
+//! the north-east corner with 3 turns, its legs scaled with the grid ("the complex path (path
+//! with maximum number of permissible turns)": with the same shape on every size, the same
+//! Legendre order can express it, so the states grow and the problem does not; see
+//! docs/learning.md for why 3) — on square grids of growing size; the time of a configuration
+//! is the median over the repeats. The paper's method finds its order as the paper does
+//! (2, 3, … with `order_iterations` each); the indicator basis gets `max_iterations`.
 
 use crate::basis::BasisKind;
 use crate::grid::Grid;
@@ -23,13 +27,17 @@ pub struct Fig5Options {
     pub methods: Vec<Method>,
     pub bases: Vec<BasisKind>,
     pub repeats: u32,
-    /// Staircase step (cells between turns).
-    pub step: u32,
-    /// Legendre order for the paper's method (the paper: 6); the exact method uses `auto`.
+    /// The route on every grid.
+    pub route: RouteFamily,
+    /// Legendre order for the paper's method (`auto`: 2, 3, … as the paper finds it; or a
+    /// fixed order); the exact method uses `auto`.
     pub paper_order: OrderChoice,
     pub gamma: f64,
-    /// The paper's method gives up after this many iterations per order.
+    /// The paper's method gives up after this many iterations: the indicator basis and a
+    /// fixed order.
     pub max_iterations: u32,
+    /// The paper's method, order `auto`: iterations per order before the next order.
+    pub order_iterations: u32,
     pub clock: Clock,
 }
 
@@ -40,11 +48,31 @@ impl Default for Fig5Options {
             methods: vec![Method::Paper, Method::Exact],
             bases: vec![BasisKind::Legendre, BasisKind::Indicator],
             repeats: 3,
-            step: 2,
-            paper_order: OrderChoice::Fixed(6),
+            route: RouteFamily::Turns(3),
+            paper_order: OrderChoice::Auto { max: None },
             gamma: 0.9,
             max_iterations: 200,
+            order_iterations: 15,
             clock: crate::learn::monotonic,
+        }
+    }
+}
+
+/// Which staircase the figure learns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RouteFamily {
+    /// A fixed number of turns, the legs scaled with the grid ([`synth::staircase_turns`]):
+    /// the same shape, so the same order expresses it, on every size.
+    Turns(u32),
+    /// A turn every `step` cells ([`synth::staircase`]): more turns on larger grids.
+    Step(u32),
+}
+
+impl RouteFamily {
+    pub fn cells(self, grid: &Grid) -> Vec<crate::grid::Cell> {
+        match self {
+            RouteFamily::Turns(t) => synth::staircase_turns(grid, t),
+            RouteFamily::Step(s) => synth::staircase(grid, s),
         }
     }
 }
@@ -77,7 +105,7 @@ pub fn run(
     let mut rows = Vec::new();
     for &n in &opts.sizes {
         let grid = Grid::unit(n, n).map_err(|e| LearnError::Options(e.to_string()))?;
-        let route = Route::new(&grid, synth::staircase(&grid, opts.step))
+        let route = Route::new(&grid, opts.route.cells(&grid))
             .map_err(|e| LearnError::Options(e.to_string()))?;
         for &method in &opts.methods {
             for &basis in &opts.bases {
@@ -90,7 +118,10 @@ pub fn run(
                     },
                     reward: RewardChoice::Position,
                     gamma: opts.gamma,
-                    max_iterations: opts.max_iterations,
+                    max_iterations: match (basis, opts.paper_order) {
+                        (BasisKind::Legendre, OrderChoice::Auto { .. }) => opts.order_iterations,
+                        _ => opts.max_iterations,
+                    },
                     clock: opts.clock,
                     ..LearnOptions::default()
                 };

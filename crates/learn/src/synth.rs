@@ -270,6 +270,44 @@ pub fn staircase(grid: &Grid, step: u32) -> Vec<Cell> {
     }
 }
 
+/// A staircase from the south-west corner to the north-east corner with `turns` turns
+/// (clamped to what the grid allows: every leg at least one cell), the legs as even as the
+/// grid allows — East first, then North, alternating. The same shape on every grid size: a
+/// fixed-order basis needs the same order for it at every size, where [`staircase`] with a
+/// fixed step gets more turns as the grid grows.
+pub fn staircase_turns(grid: &Grid, turns: u32) -> Vec<Cell> {
+    let (east, north) = (grid.nx() - 1, grid.ny() - 1);
+    // Legs: ⌈(t+1)/2⌉ east and ⌊(t+1)/2⌋ north, each of at least one move.
+    let mut legs = turns.saturating_add(1);
+    while legs > 1 && (legs.div_ceil(2) > east || legs / 2 > north) {
+        legs -= 1;
+    }
+    let (e_legs, n_legs) = (legs.div_ceil(2), legs / 2);
+    // Leg k of `count` legs sharing `total` moves: the k-th share of an even split.
+    let share = |k: u32, count: u32, total: u32| (k + 1) * total / count - k * total / count;
+    let mut v = vec![Cell::new(0, 0)];
+    let (mut c, mut r) = (0u32, 0u32);
+    for leg in 0..legs {
+        let (k, is_east) = (leg / 2, leg % 2 == 0);
+        let moves = if is_east {
+            share(k, e_legs, east)
+        } else if n_legs > 0 {
+            share(k, n_legs, north)
+        } else {
+            0
+        };
+        for _ in 0..moves {
+            if is_east {
+                c += 1;
+            } else {
+                r += 1;
+            }
+            v.push(Cell::new(c, r));
+        }
+    }
+    v
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -284,6 +322,28 @@ mod tests {
             let r = Route::new(&g, random_route(&g, 30, &mut rng)).unwrap();
             assert_eq!(find_shortcut(&g, &r), None);
         }
+    }
+
+    #[test]
+    fn a_scaled_staircase_has_its_turns_and_ends_in_the_far_corner() {
+        for (n, turns, expect) in [(5, 3, 3), (10, 3, 3), (20, 3, 3), (10, 9, 9), (5, 9, 7)] {
+            let g = Grid::unit(n, n).unwrap();
+            let cells = staircase_turns(&g, turns);
+            let r = Route::new(&g, cells.clone()).unwrap();
+            assert_eq!(find_shortcut(&g, &r), None);
+            assert_eq!(cells[0], Cell::new(0, 0));
+            assert_eq!(
+                *cells.last().unwrap(),
+                Cell::new(n - 1, n - 1),
+                "{n} {turns}"
+            );
+            let moves: Vec<_> = cells.windows(2).map(|w| w[0].move_to(w[1])).collect();
+            let got = moves.windows(2).filter(|m| m[0] != m[1]).count();
+            assert_eq!(got, expect, "{n}x{n}, {turns} turns asked");
+        }
+        // Even legs: 3 turns on 10×10 are legs of 4/5 cells, 9 east and 9 north moves.
+        let g = Grid::unit(10, 10).unwrap();
+        assert_eq!(staircase_turns(&g, 3)[5], Cell::new(4, 1));
     }
 
     #[test]

@@ -13,9 +13,19 @@
 //! 6. The reward `R = Φα`.
 //! 7. Its optimal policy (the planner), whose value from the start joins the set (every
 //!    iteration, also when a policy comes back: a repeat weighs its comparison again, where
-//!    a deduplicated set would give the same LP and stop the loop for good).
+//!    a deduplicated set would give the same LP and stop the loop for good). When the route
+//!    is optimal but only tied, the optimal policy that leaves it at its weakest cell joins
+//!    instead (the planner's own would drive the route: `Δ = 0`, and the loop stalls).
 //! 8. Repeat 4–7 until the reward satisfies the expert's policy, or give up after
-//!    `max_iterations`. Order `auto` starts at 2 and adds 1 until it succeeds, as the paper does.
+//!    `max_iterations`. Order `auto` starts at 2 and adds 1 until it succeeds, as the paper
+//!    does, with `max_iterations` per order.
+//!
+//! **Why strict success needs a corner of the box.** A vertex of the LP has `d` active
+//! constraints besides one per `z_j`: bounds `|α_i| = 1` or kinks of `p`, `Δ_j·α = 0`. A
+//! policy at a kink is worth the expert's from the start, so if the route is optimal it ties.
+//! A strict success is therefore a vertex without kinks: every coefficient at ±1. A fixed
+//! order converges only if one of its corners drives the route; order `auto` tries several
+//! (docs/learning.md has the numbers).
 //!
 //! **Which objective ([`Objective`]).** Steps 4–5 compare the values of whole policies with
 //! the expert's ("the weighted difference between the expert's policy value and the average
@@ -36,7 +46,9 @@
 //! a bound, and paths through equal-reward cells tie exactly. Accepting the planner's
 //! tie-broken route there (as this loop did before) stopped the 10×10 indicator run after 7
 //! iterations with a margin of 3·10⁻⁹ — decided by solver noise and the planner's fixed move
-//! order — and on 15×15 the final model then did not even drive the route.
+//! order — and on 15×15 the final model then did not even drive the route. The margin needed
+//! is `10⁻⁶·max|R|/(1 − γ)` (`STRICT_FACTOR`): at 10× the planner's tolerance, as before,
+//! routes tied at a kink passed on solver noise (margins 1.02–1.5× the threshold).
 //!
 //! **Tie-break of the LP.** The LP has many optimal α; which one a solver returns changes the
 //! next policy. A simplex solver (the paper's MATLAB-era setting, the reference's HiGHS
@@ -55,7 +67,7 @@
 use super::exact::LpWork;
 use super::features::{Accumulator, PathWalker, SparseVec};
 use super::{LearnError, LearnOptions, Outcome, Progress, Stage, Timer};
-use crate::grid::{Grid, NONE};
+use crate::grid::{Grid, Move, NONE};
 use crate::lp::{Lp, LpStatus};
 use crate::planner::Planner;
 use crate::reward::{RewardSpace, RewardTable};
@@ -87,6 +99,10 @@ pub struct PaperConfig {
     /// Success needs the route to be the unique optimum (a positive margin at every route
     /// cell), not only the planner's tie-broken choice.
     pub strict: bool,
+    /// Step 7 when the route is optimal but only tied: the optimal policy that leaves the
+    /// route at its weakest cell joins the set, not the planner's tie-broken one (which
+    /// drives the route itself and adds `Δ = 0`: the LP cannot change and the loop stalls).
+    pub rival_on_tie: bool,
 }
 
 impl Default for PaperConfig {
@@ -95,13 +111,17 @@ impl Default for PaperConfig {
             objective: Objective::WholePath,
             tie_break: TIE_BREAK,
             strict: true,
+            rival_on_tie: true,
         }
     }
 }
 
 /// Success needs the route's move to beat every other at every route cell by more than this
-/// many times the planner's own tie tolerance (`planner::TIE · max|R|/(1 − γ)`).
-const STRICT_FACTOR: f64 = 10.0;
+/// many times the planner's own tie tolerance (`planner::TIE · max|R|/(1 − γ)`): a margin of
+/// `10⁻⁶·max|R|/(1 − γ)`, above the LP's accuracy (clarabel's tolerances are 10⁻⁸). Routes
+/// the LP leaves tied come out with margins of 10⁻⁸–10⁻⁷ of that scale, decided by solver
+/// noise (see the module docs); 10× the planner's tolerance, as before, accepted them.
+const STRICT_FACTOR: f64 = 1e4;
 
 pub(crate) fn learn(
     grid: &Grid,
@@ -258,7 +278,15 @@ pub(crate) fn learn_with(
                 found = true;
                 break;
             }
-            let policy = planner.policy().to_vec();
+            let mut policy = planner.policy().to_vec();
+            if drives && cfg.rival_on_tie {
+                // The route is optimal but not by the margin: an optimal policy leaves it at
+                // its weakest cell, and that one joins the set — the planner's own drives
+                // the route and would add `Δ = 0`, which the LP cannot use.
+                if let Some((s, m)) = weakest_move(grid, &planner, route) {
+                    policy[s] = m;
+                }
+            }
             add_policy(&policy, &mut walker, &mut acc, &mut groups);
         }
         last = Some((order, space, alpha));
@@ -280,6 +308,29 @@ pub(crate) fn learn_with(
         lp: work,
         shaped: false,
     })
+}
+
+/// The route cell and other move closest in value to the route's move there:
+/// `(cell index, move index)`; `None` if no route cell has another move.
+fn weakest_move(grid: &Grid, planner: &Planner, route: &Route) -> Option<(usize, u8)> {
+    let mut best: Option<(f64, usize, u8)> = None;
+    for w in route.cells().windows(2) {
+        let (Some(s), Some(mv)) = (grid.index(w[0]), w[0].move_to(w[1])) else {
+            continue;
+        };
+        let Some(q_route) = planner.q_value(w[0], mv) else {
+            continue;
+        };
+        for m in Move::ALL.into_iter().filter(|&m| m != mv) {
+            if let Some(q) = planner.q_value(w[0], m) {
+                let gap = q_route - q;
+                if best.is_none_or(|(g, _, _)| gap < g) {
+                    best = Some((gap, s, m.index() as u8));
+                }
+            }
+        }
+    }
+    best.map(|(_, s, m)| (s, m))
 }
 
 /// `Δ = V̂^E − V̂^π` per basis function.
@@ -397,7 +448,24 @@ mod tests {
         max_iterations: u32,
     ) -> (Outcome, Grid, Route) {
         let grid = Grid::unit(n, n).unwrap();
-        let route = Route::new(&grid, synth::staircase(&grid, step)).unwrap();
+        run_on(
+            grid,
+            synth::staircase(&grid, step),
+            basis,
+            cfg,
+            max_iterations,
+        )
+    }
+
+    fn run_on(
+        grid: Grid,
+        cells: Vec<crate::grid::Cell>,
+        basis: BasisKind,
+        cfg: PaperConfig,
+        max_iterations: u32,
+    ) -> (Outcome, Grid, Route) {
+        let n = grid.nx();
+        let route = Route::new(&grid, cells).unwrap();
         let opts = LearnOptions {
             method: super::super::Method::Paper,
             basis,
@@ -480,5 +548,58 @@ mod tests {
         };
         let (out, _, _) = run(5, 2, BasisKind::Indicator, loose, 40);
         assert_eq!(out.iterations, 1);
+    }
+
+    #[test]
+    fn the_weakest_move_is_the_closest_other_move_on_the_route() {
+        // 3×2, route (0,0) → (1,0) → (2,0), reward 1 at the destination, 0 on the route,
+        // −1 on the top row, γ = 0.9. V(2,0) = 10, V(1,0) = 9, V(0,0) = 8.1, V(1,1) = 7.1,
+        // V(0,1) = 6.29. At (0,0) north is worth 5.66 against 8.1 (gap 2.44); at (1,0) north
+        // 6.39 and west back to (0,0) 7.29 against 9 (gaps 2.61, 1.71): west is the weakest.
+        let g = Grid::unit(3, 2).unwrap();
+        let route = Route::new(
+            &g,
+            vec![
+                crate::grid::Cell::new(0, 0),
+                crate::grid::Cell::new(1, 0),
+                crate::grid::Cell::new(2, 0),
+            ],
+        )
+        .unwrap();
+        let p = Planner::new(
+            g,
+            RewardTable::from_cells(&[0.0, 0.0, 1.0, -1.0, -1.0, -1.0]),
+            0.9,
+            route.goal(),
+        );
+        let (s, m) = weakest_move(&g, &p, &route).unwrap();
+        assert_eq!(g.cell(s), Some(crate::grid::Cell::new(1, 0)));
+        assert_eq!(m as usize, Move::West.index());
+    }
+
+    #[test]
+    fn a_tied_route_brings_in_a_rival_policy() {
+        // Indicators on the 5×5 staircase with 3 turns: the LP's vertices tie the route with
+        // policies of the set. With the planner's tie-broken policy (the route itself, Δ = 0)
+        // the loop stalls to the limit; with the optimal rival leaving the route at its
+        // weakest cell it finds a reward that prefers the route beyond the tolerance.
+        let grid = Grid::unit(5, 5).unwrap();
+        let cells = synth::staircase_turns(&grid, 3);
+        let (out, g, route) = run_on(
+            grid,
+            cells.clone(),
+            BasisKind::Indicator,
+            PaperConfig::default(),
+            200,
+        );
+        assert!(out.iterations < 200, "{}", out.iterations);
+        let scale = out.space.table(&out.coeffs).max_abs() / (1.0 - 0.9);
+        assert!(margin(&out, &g, &route) > crate::planner::TIE * STRICT_FACTOR * scale);
+        let stalled = PaperConfig {
+            rival_on_tie: false,
+            ..PaperConfig::default()
+        };
+        let (out, _, _) = run_on(grid, cells, BasisKind::Indicator, stalled, 200);
+        assert_eq!(out.iterations, 200);
     }
 }
