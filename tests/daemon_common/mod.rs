@@ -19,7 +19,8 @@ use apprentice::diag::{
     TeleopSender, Watcher,
 };
 use hw_mocks::{
-    Cell, Grid, Pose, Scenario, ScenarioReport, SimBuilder, Simulation, StarGazerConfig, TimeMode,
+    Cell, Grid, Lockstep, Pose, Scenario, ScenarioReport, SimBuilder, Simulation, StarGazerConfig,
+    TimeMode,
 };
 
 /// The room of the tests: 5 m × 5 m, 10 × 10 cells of 0.5 m, landmarks every 1.25 m.
@@ -46,6 +47,16 @@ pub fn sim_builder(seed: u64) -> SimBuilder {
     Simulation::builder(grid())
         .seed(seed)
         .mode(TimeMode::Fast)
+        // A loaded two-core machine (tests run two at a time) can keep the daemon's control
+        // thread off the CPU for over 100 ms, the default wait; the simulated base then stops
+        // waiting for its answers, simulated time runs ahead and the daemon (rightly) halts on
+        // a lost stream. Waiting longer for a host that is merely slow keeps the tests about
+        // what they test; a host that does not answer at all costs three of these waits.
+        .lockstep(Lockstep {
+            read_timeout: Duration::from_millis(500),
+            reply_timeout: Duration::from_millis(500),
+            ..Lockstep::default()
+        })
         .start_pose(Pose::new(x, y, 0.0))
         .stargazer(stargazer())
         .paused()
