@@ -396,7 +396,7 @@ impl Carry {
     fn embed(&self, space: &RewardSpace) -> Option<Vec<f64>> {
         let (dx, dy) = space.basis().degrees();
         let (ox, oy) = self.degrees;
-        if ox > dx || oy > dy || ox * oy == 0 || self.alpha.len() % (ox * oy) != 0 {
+        if ox > dx || oy > dy || ox * oy == 0 || !self.alpha.len().is_multiple_of(ox * oy) {
             return None;
         }
         let blocks = self.alpha.len() / (ox * oy);
