@@ -94,6 +94,8 @@ pub struct Planner {
     /// The cells being solved, by index: all of them for the unblocked grid, those whose
     /// unblocked path runs through a blocked cell for a re-plan.
     active: Vec<u32>,
+    /// The tie-broken best move of each active cell in the last improvement sweep.
+    tie: Vec<u8>,
 }
 
 impl Planner {
@@ -131,6 +133,7 @@ impl Planner {
             path: Vec::with_capacity(n + 1),
             sweeps: 0,
             active: Vec::with_capacity(n),
+            tie: vec![NO_ACTION; n],
         };
         p.install(rewards);
         // Start from the greedy policy for the immediate reward, then iterate to the optimum.
@@ -533,6 +536,7 @@ impl Planner {
                     f64::NEG_INFINITY
                 };
                 let (a, q) = self.best_action(s);
+                self.tie[s] = a;
                 if a != cur && q > cur_q + self.tol {
                     self.pol[s] = a;
                     changed = true;
@@ -541,13 +545,25 @@ impl Planner {
                     self.v[s] = cur_q;
                 }
             }
-            if !changed || self.sweeps >= cap {
+            if !changed {
+                // A sweep that changed nothing saw the exact values throughout (each cell's
+                // own is written back unchanged), so the moves it chose are the documented
+                // tie-break of the converged values. (A cell outside `active` already has
+                // it: its own move's value is unchanged and its others' can only have fallen.)
+                for i in 0..self.active.len() {
+                    let s = self.active[i] as usize;
+                    if s != self.goal && !self.blocked[s] {
+                        self.pol[s] = self.tie[s];
+                    }
+                }
+                return;
+            }
+            if self.sweeps >= cap {
                 break;
             }
         }
-        // Apply the documented tie-break to the converged values. (A cell outside `active`
-        // already has it: its own move's value is unchanged and its others' can only have
-        // fallen.)
+        // Stopped by the cap: apply the tie-break to the values as they are.
+        self.evaluate();
         for i in 0..self.active.len() {
             let s = self.active[i] as usize;
             if s != self.goal && !self.blocked[s] {

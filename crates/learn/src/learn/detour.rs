@@ -70,13 +70,29 @@ pub struct DetourPath {
 /// The detour round route step `k` that keeps the most route cells: leave as late as
 /// possible, rejoin as early as possible from there, by a shortest way over off-route cells.
 pub fn detour_path(grid: &Grid, route: &Route, k: usize) -> Option<DetourPath> {
+    search_detour(grid, route, k, true)
+}
+
+/// [`detour_path`], with `prune` false trying every leave step (the tests' reference).
+fn search_detour(grid: &Grid, route: &Route, k: usize, prune: bool) -> Option<DetourPath> {
     let cells = route.cells();
     let n = grid.len();
     let blocked = grid.index(*cells.get(k)?)?;
     let mut best: Option<(usize, DetourPath)> = None;
     let mut prev = vec![usize::MAX; n];
+    let mut depth = vec![0u32; n];
     let mut queue = VecDeque::new();
     for i in (0..k).rev() {
+        // Leaving at step `i` keeps at most `(i + 1) + (T − k − 1)` cells (rejoining right
+        // after the block); once a way round kept that many, no earlier leave can keep more
+        // (and an equal one would not replace it).
+        if prune
+            && best
+                .as_ref()
+                .is_some_and(|(b, _)| *b >= (i + 1) + (cells.len() - (k + 1)))
+        {
+            break;
+        }
         prev.fill(usize::MAX);
         queue.clear();
         let si = grid.index(cells[i])?;
@@ -85,8 +101,7 @@ pub fn detour_path(grid: &Grid, route: &Route, k: usize) -> Option<DetourPath> {
         // Breadth-first over off-route cells; the first rejoin found is a shortest way, and
         // among equally short ones the earliest step is kept.
         let mut rejoin: Option<(usize, usize, u32)> = None; // (step, from cell, depth)
-        let mut depth = vec![0u32; 0];
-        depth.resize(n, 0);
+        depth[si] = 0;
         while let Some(u) = queue.pop_front() {
             if rejoin.is_some_and(|(_, _, d)| depth[u] >= d) {
                 break;
@@ -133,4 +148,30 @@ pub fn detour_path(grid: &Grid, route: &Route, k: usize) -> Option<DetourPath> {
         }
     }
     best.map(|b| b.1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+    use crate::synth;
+
+    /// Stopping at the first leave step that cannot be beaten gives the way round that trying
+    /// every leave step gives, on random routes and every blocked step.
+    #[test]
+    fn pruned_search_finds_the_same_way_round() {
+        let mut rng = SplitMix64::new(11);
+        for _ in 0..60 {
+            let g = Grid::unit(4 + rng.below(7) as u32, 4 + rng.below(7) as u32).unwrap();
+            let route = Route::new(&g, synth::random_route(&g, 25, &mut rng)).unwrap();
+            for k in 1..route.len().saturating_sub(1) {
+                assert_eq!(
+                    search_detour(&g, &route, k, true),
+                    search_detour(&g, &route, k, false),
+                    "step {k} of {:?}",
+                    route.cells()
+                );
+            }
+        }
+    }
 }
