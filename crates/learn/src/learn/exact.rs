@@ -271,9 +271,10 @@ struct Behaviour {
     slow: usize,
     /// The largest number of extra moves, over a shortest way, before joining the route.
     excess_max: u32,
-    /// Scenarios whose blocked plan leaves the virtual route: `(scenario, position, move)`,
-    /// and how many of those never reach the destination.
-    deviations: Vec<(usize, usize, Move)>,
+    /// Scenarios whose blocked plan leaves the virtual route: `(scenario, position, move,
+    /// the path the blocked policy drives from the cell that move leads to)`, and how many
+    /// of those never reach the destination.
+    deviations: Vec<(usize, usize, Move, Option<Path>)>,
     stuck: usize,
     /// Scenarios whose plan loses more than it may.
     detours_poor: usize,
@@ -380,7 +381,12 @@ pub(crate) struct Learner<'p, 'a> {
     /// The last order's chosen coefficients at margin 1, with that basis's degrees: where the
     /// next (containing) order starts shaping.
     carry: Option<Carry>,
+    /// [`tree_features`] of the space being learned, keyed by its degrees and dimension.
+    tree_cache: std::cell::RefCell<TreeCache>,
 }
+
+/// A space's key (Legendre degrees, dimension) and its [`tree_features`].
+type TreeCache = (((usize, usize), usize), Vec<f64>);
 
 /// Coefficients of a Legendre reward space, to embed into a larger one.
 #[derive(Clone, Debug)]
@@ -432,6 +438,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             scenarios: scenarios(problem),
             detour_paths: Vec::new(),
             carry: None,
+            tree_cache: Default::default(),
         }
     }
 
@@ -649,8 +656,8 @@ impl<'p, 'a> Learner<'p, 'a> {
             }
             // Where a blocked plan leaves its virtual route, the move it takes must lose to
             // the virtual route, valued by the path it actually drives round the block.
-            for &(scn, pos, m) in &behaviour.deviations {
-                let Some(path) = self.detour_path_taken(scn, pos, m) else {
+            for (scn, pos, m, path) in behaviour.deviations {
+                let Some(path) = path else {
                     continue;
                 };
                 let row = self.detour_row(space, scn, pos, m, &path, &mut acc);
@@ -879,7 +886,15 @@ impl<'p, 'a> Learner<'p, 'a> {
     ) {
         let p = self.problem;
         let d = space.dim();
-        let tree = tree_features(p, space);
+        // The target paths' features depend only on the space: computed once per order.
+        let mut cache = self.tree_cache.borrow_mut();
+        if cache.0 != (space.basis().degrees(), space.dim()) || cache.1.is_empty() {
+            *cache = (
+                (space.basis().degrees(), space.dim()),
+                tree_features(p, space),
+            );
+        }
+        let tree: &[f64] = &cache.1;
         let mut scn: Vec<Option<Vec<f64>>> = vec![None; self.scenarios.len()];
         let mut g = vec![0.0; d];
         let gamma = p.gamma;
@@ -896,7 +911,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             match (&row.path, row.kind) {
                 (_, RowKind::DetourBack { scn: i, pos }) => {
                     let f =
-                        scenario_features(p, space, &self.scenarios, &mut scn, &tree, i, pos - 1);
+                        scenario_features(p, space, &self.scenarios, &mut scn, tree, i, pos - 1);
                     axpy(&mut g, gamma, f);
                 }
                 (None, _) => axpy(&mut g, gamma, &tree[c.target * d..(c.target + 1) * d]),
@@ -904,10 +919,10 @@ impl<'p, 'a> Learner<'p, 'a> {
             }
             let via = match row.kind {
                 RowKind::Detour { scn: i, pos } => {
-                    scenario_features(p, space, &self.scenarios, &mut scn, &tree, i, pos)
+                    scenario_features(p, space, &self.scenarios, &mut scn, tree, i, pos)
                 }
                 RowKind::DetourBack { scn: i, pos } => {
-                    scenario_features(p, space, &self.scenarios, &mut scn, &tree, i, pos + 1)
+                    scenario_features(p, space, &self.scenarios, &mut scn, tree, i, pos + 1)
                 }
                 _ => &tree[c.via * d..(c.via + 1) * d],
             };
@@ -1037,23 +1052,6 @@ impl<'p, 'a> Learner<'p, 'a> {
         out
     }
 
-    /// The path the plan with scenario `scn` blocked drives after taking move `m` at position
-    /// `pos` of the virtual route.
-    fn detour_path_taken(&mut self, scn: usize, pos: usize, m: Move) -> Option<Path> {
-        let p = self.problem;
-        let sc = &self.scenarios[scn];
-        let x = *sc.cells.get(pos).or_else(|| p.steps.last())?;
-        let y = p.nbr[x][m.index()];
-        if y == NONE {
-            return None;
-        }
-        let blocked = p.grid.cell(sc.blocked)?;
-        self.planner.replan(p.route.start(), &[blocked]).ok()?;
-        let path = self.walker.walk(&p.nbr, self.planner.policy(), y as usize);
-        let _ = self.planner.replan(p.route.start(), &[]);
-        Some(path)
-    }
-
     /// The soft row "at position `pos` of scenario `scn`, the virtual route beats move `m`
     /// followed by `path`".
     fn detour_row(
@@ -1173,7 +1171,16 @@ impl<'p, 'a> Learner<'p, 'a> {
                 deviation = self.planner.next_move(last_cell).map(|m| (last, m));
             }
             if let Some((pos, m)) = deviation {
-                b.deviations.push((i, pos, m));
+                // The path the blocked policy drives from where the deviating move leads
+                // (taken now, while the planner holds this scenario's solution).
+                let path = sc
+                    .cells
+                    .get(pos)
+                    .or_else(|| p.steps.last())
+                    .map(|&x| p.nbr[x][m.index()])
+                    .filter(|&y| y != NONE)
+                    .map(|y| self.walker.walk(&p.nbr, self.planner.policy(), y as usize));
+                b.deviations.push((i, pos, m, path));
             }
             if !reached {
                 b.stuck += 1;
