@@ -577,4 +577,11 @@ fn bench_prints_the_table_and_writes_the_figure() {
     let o = run(&["bench", "--sizes", "5,x"]);
     assert_eq!(code(&o), 2);
     assert!(stderr(&o).contains("--sizes"));
+    // A zero budget is refused before anything runs, naming its own flag.
+    for flag in ["--max-iterations", "--order-iterations"] {
+        let o = run(&["bench", "--quick", flag, "0"]);
+        assert_eq!(code(&o), 2, "{flag}: {}", stderr(&o));
+        assert!(stderr(&o).contains(flag), "{flag}: {}", stderr(&o));
+        assert!(o.stdout.is_empty(), "{flag}: a table was printed");
+    }
 }

@@ -88,6 +88,17 @@ fn bench(args: &Args) -> Result<(), Bad> {
                 .map_err(|_| bad(format!("--paper-order `{n}`: use auto or a whole number")))?,
         ),
     };
+    // Refused here, naming the flag, rather than by the first learn of the run.
+    for (flag, n) in [
+        ("--max-iterations", args.max_iterations),
+        ("--order-iterations", args.order_iterations),
+    ] {
+        if n == 0 {
+            return Err(bad(format!(
+                "{flag} 0: the paper's method needs at least 1 iteration"
+            )));
+        }
+    }
     let opts = Fig5Options {
         sizes,
         methods,
