@@ -409,22 +409,18 @@ impl Planner {
     /// continues to — the order in which improvement sees the new values soonest.
     fn mark_upstream(&mut self) {
         self.active.clear();
-        // `state`: 1 seen.
-        self.state.fill(0);
-        let mut head = self.active.len();
+        // `state`: 1 seen (a blocked cell is never a feeder).
+        for s in 0..self.grid.len() {
+            self.state[s] = u8::from(self.blocked[s]);
+        }
+        // The blocked cells seed the search; the cells found go to `active`, which is also
+        // its queue.
         for s in 0..self.grid.len() {
             if self.blocked[s] {
-                self.state[s] = 1;
-                self.stack.push(s as u32);
+                self.push_feeders(s);
             }
         }
-        // The blocked cells seed the search (from `stack`), the cells found go to `active`.
-        let seeds = std::mem::take(&mut self.stack);
-        for &b in &seeds {
-            self.push_feeders(b as usize);
-        }
-        self.stack = seeds;
-        self.stack.clear();
+        let mut head = 0;
         while head < self.active.len() {
             let t = self.active[head] as usize;
             head += 1;
