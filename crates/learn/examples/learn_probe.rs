@@ -16,6 +16,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .unwrap_or(5);
     let g = Grid::unit(n, n)?;
     let r = Route::new(&g, synth::l_route(&g))?;
+    let quiet = std::env::var_os("QUIET").is_some();
+    let mut times = Vec::new();
     for _ in 0..reps {
         let t = std::time::Instant::now();
         let trace = std::env::var_os("TRACE").is_some();
@@ -36,6 +38,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ControlFlow::Continue(())
         })?;
         let s = &l.summary;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+        if quiet {
+            continue;
+        }
         println!(
             "{n}x{n}: {:.2} ms total, lp {:.2} ms, {} solves, {} rounds, order {:?}, tried {:?}, behaves {}, joins {:?}",
             t.elapsed().as_secs_f64() * 1e3,
@@ -47,6 +53,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             s.quality.behaves(),
             serde_json::to_string(&s.quality)?
         );
+    }
+    times.sort_by(f64::total_cmp);
+    if let (Some(min), Some(med)) = (times.first(), times.get(times.len() / 2)) {
+        println!("{n}x{n}: {reps} runs, min {min:.3} ms, median {med:.3} ms");
     }
     Ok(())
 }

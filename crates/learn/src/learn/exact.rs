@@ -383,6 +383,10 @@ pub(crate) struct Learner<'p, 'a> {
     carry: Option<Carry>,
     /// [`tree_features`] of the space being learned, keyed by its degrees and dimension.
     tree_cache: std::cell::RefCell<TreeCache>,
+    /// The dense rows (`g`, `d` entries each) of the order being learned, in the order of
+    /// its row list: rows are only ever appended within an order, and a row's `g` depends
+    /// only on the row and the space, so each shaping round writes out only the new ones.
+    row_cache: std::cell::RefCell<Vec<f64>>,
 }
 
 /// A space's key (Legendre degrees, dimension) and its [`tree_features`].
@@ -439,6 +443,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             detour_paths: Vec::new(),
             carry: None,
             tree_cache: Default::default(),
+            row_cache: Default::default(),
         }
     }
 
@@ -456,6 +461,7 @@ impl<'p, 'a> Learner<'p, 'a> {
     ) -> Result<OrderResult, LearnError> {
         let p = self.problem;
         let d = space.dim();
+        self.row_cache.borrow_mut().clear();
         let mut acc = Accumulator::new(d);
         let conds = route_conditions(p);
         if self.route_paths.len() != conds.len() {
@@ -599,7 +605,13 @@ impl<'p, 'a> Learner<'p, 'a> {
             }
 
             shape_rounds += 1;
-            let behaviour = self.behaviour();
+            let mut behaviour = self.behaviour_unblocked();
+            // The blocked-step scenarios (most of a round's planning) are only needed while
+            // the order may still be kept: not when this round gives it up anyway (see the
+            // hopeless rule below) whatever they show.
+            if !(more && gives_up(&behaviour, best.as_ref().map(|b| &b.1))) {
+                self.behaviour_blocked(&mut behaviour);
+            }
             let improved = best.as_ref().is_none_or(|b| behaviour.key() < b.1.key());
             if improved {
                 best = Some((alpha, behaviour.clone()));
@@ -895,10 +907,21 @@ impl<'p, 'a> Learner<'p, 'a> {
             );
         }
         let tree: &[f64] = &cache.1;
+        // Shaping programs take every row, in list order: the cached ones are handed out
+        // as they are (the margin program skips rows, and is solved once per cut round).
+        let mut rows_cache = self.row_cache.borrow_mut();
+        let cached = if mode == Mode::Margin || d == 0 {
+            0
+        } else {
+            (rows_cache.len() / d).min(rows.len())
+        };
+        for (row, g) in rows[..cached].iter().zip(rows_cache.chunks_exact(d)) {
+            out(row, g);
+        }
         let mut scn: Vec<Option<Vec<f64>>> = vec![None; self.scenarios.len()];
         let mut g = vec![0.0; d];
         let gamma = p.gamma;
-        for row in rows {
+        for row in &rows[cached..] {
             if row.kind != RowKind::Hard && mode == Mode::Margin {
                 continue;
             }
@@ -928,6 +951,9 @@ impl<'p, 'a> Learner<'p, 'a> {
             };
             axpy(&mut g, -gamma, via);
             out(row, &g);
+            if mode != Mode::Margin {
+                rows_cache.extend_from_slice(&g);
+            }
         }
     }
 
@@ -1097,8 +1123,16 @@ impl<'p, 'a> Learner<'p, 'a> {
         ok && super::quality::route_margin(&self.planner, p.route) > 0.0
     }
 
-    /// Off-route behaviour of the planner's current solution.
+    /// Off-route behaviour of the planner's current solution, with and without the
+    /// blocked-step scenarios.
     fn behaviour(&mut self) -> Behaviour {
+        let mut b = self.behaviour_unblocked();
+        self.behaviour_blocked(&mut b);
+        b
+    }
+
+    /// Off-route behaviour of the planner's current solution, nothing blocked.
+    fn behaviour_unblocked(&mut self) -> Behaviour {
         let p = self.problem;
         let mut reach = Vec::new();
         self.planner.reaches_goal(&mut reach);
@@ -1134,7 +1168,13 @@ impl<'p, 'a> Learner<'p, 'a> {
                 }
             }
         }
-        // Each scenario: block its step and see where the plan leaves the virtual route.
+        b
+    }
+
+    /// Adds the blocked-step scenarios to `b`: blocks each step in turn and sees where the
+    /// plan leaves the virtual route.
+    fn behaviour_blocked(&mut self, b: &mut Behaviour) {
+        let p = self.problem;
         for (i, sc) in self.scenarios.iter().enumerate() {
             let Some(blocked) = p.grid.cell(sc.blocked) else {
                 continue;
@@ -1187,8 +1227,19 @@ impl<'p, 'a> Learner<'p, 'a> {
             }
         }
         let _ = self.planner.replan(p.route.start(), &[]);
-        b
     }
+}
+
+/// Whether a shaping round whose unblocked behaviour is `now` ends its order by the hopeless
+/// rule whatever its blocked-step scenarios show (`best`: the best round before it). Rounds
+/// are ranked by key, and the scenarios come in only after the number of cells that never
+/// arrive and that join slowly: the rule holds when `now` becomes the best on those alone,
+/// or when the best stays one it already holds for.
+fn gives_up(now: &Behaviour, best: Option<&Behaviour>) -> bool {
+    let hopeless = |b: &Behaviour| b.improper.is_empty() && b.excess_max > HOPELESS_EXCESS;
+    let head = |b: &Behaviour| (b.improper.len(), b.slow);
+    hopeless(now)
+        && best.is_none_or(|b| head(now) < head(b) || (hopeless(b) && head(now) != head(b)))
 }
 
 /// Builds one program, creating value and reward variables as rows need them.
@@ -1668,5 +1719,95 @@ mod tests {
                 assert!(back.embed(&small).is_none());
             }
         }
+    }
+
+    /// A shaping round hands out the rows cached by earlier rounds of the same order and
+    /// writes out only the new ones: the same rows, entry for entry, as writing all of them
+    /// afresh (position and directional rewards; target, detour and step-back rows).
+    #[test]
+    fn cached_dense_rows_equal_rows_written_afresh() {
+        use super::{Learner, Mode, Problem, Row, RowKind, route_conditions, soft_conditions};
+        use crate::basis::Basis;
+        use crate::learn::{Timer, monotonic};
+        use crate::reward::{RewardKind, RewardSpace};
+        let g = Grid::unit(8, 6).unwrap();
+        let route = Route::new(&g, synth::l_route(&g)).unwrap();
+        let problem = Problem::new(&g, &route, 0.9);
+        let timer = Timer { clock: monotonic };
+        for kind in [RewardKind::Position, RewardKind::Directional] {
+            let space = RewardSpace::new(Basis::legendre(&g, 4), kind);
+            let fresh = Learner::new(&problem, timer);
+            let mut rows: Vec<Row> = route_conditions(&problem)
+                .into_iter()
+                .map(|cond| Row {
+                    cond,
+                    path: None,
+                    kind: RowKind::Hard,
+                })
+                .collect();
+            for s in 0..g.len() {
+                rows.extend(
+                    soft_conditions(&problem, s, None)
+                        .into_iter()
+                        .map(|cond| Row {
+                            cond,
+                            path: None,
+                            kind: RowKind::Soft,
+                        }),
+                );
+            }
+            for scn in 0..fresh.scenarios.len() {
+                rows.extend(fresh.scenario_rows(scn));
+            }
+            assert!(
+                rows.iter()
+                    .any(|r| matches!(r.kind, RowKind::DetourBack { .. })),
+                "no step-back rows to check"
+            );
+            let collect = |l: &Learner, rows: &[Row]| {
+                let mut out = Vec::new();
+                l.dense_rows(&space, rows, Mode::Shape(1.0), &mut |_, g| {
+                    out.extend_from_slice(g)
+                });
+                out
+            };
+            let want = collect(&fresh, &rows);
+            let cached = Learner::new(&problem, timer);
+            for cut in [rows.len() / 3, rows.len() / 2, rows.len()] {
+                let got = collect(&cached, &rows[..cut]);
+                assert_eq!(got, want[..cut * space.dim()], "{kind:?}, {cut} rows");
+            }
+            assert_eq!(cached.row_cache.borrow().len(), want.len());
+        }
+    }
+
+    /// The blocked-step scenarios are skipped only when the round gives its order up
+    /// whatever they show.
+    #[test]
+    fn scenarios_are_skipped_only_when_the_order_is_given_up_regardless() {
+        use super::{Behaviour, HOPELESS_EXCESS, gives_up};
+        let b = |improper: usize, slow: usize, excess_max: u32| Behaviour {
+            improper: vec![0; improper],
+            astray: Vec::new(),
+            slow,
+            excess_max,
+            deviations: Vec::new(),
+            stuck: 0,
+            detours_poor: 0,
+        };
+        let far = HOPELESS_EXCESS + 1;
+        // Hopeless, and the first round or better than the best on the head of the key.
+        assert!(gives_up(&b(0, 9, far), None));
+        assert!(gives_up(&b(0, 9, far), Some(&b(2, 0, 0))));
+        assert!(gives_up(&b(0, 9, far), Some(&b(0, 12, 4))));
+        // Not hopeless: cells that never arrive, or no cell far too late.
+        assert!(!gives_up(&b(1, 9, far), None));
+        assert!(!gives_up(&b(0, 3, HOPELESS_EXCESS), None));
+        // A best that is not hopeless and not beaten on the head stays, and keeps the order.
+        assert!(!gives_up(&b(0, 9, far), Some(&b(0, 2, 3))));
+        // A hopeless best: the rule holds whichever wins, unless the head ties (then the
+        // scenarios decide which round is kept).
+        assert!(gives_up(&b(0, 9, far), Some(&b(0, 5, far))));
+        assert!(!gives_up(&b(0, 9, far), Some(&b(0, 9, far))));
     }
 }

@@ -76,6 +76,18 @@ impl Rows {
         self.w.is_empty()
     }
 
+    /// The coefficients column by column (`d` columns of `len()` entries).
+    fn columns(&self) -> Vec<f64> {
+        let m = self.len();
+        let mut cols = vec![0.0; m * self.d];
+        for (r, g) in self.g.chunks_exact(self.d.max(1)).enumerate() {
+            for (k, v) in g.iter().enumerate() {
+                cols[k * m + r] = *v;
+            }
+        }
+        cols
+    }
+
     fn row(&self, r: usize) -> &[f64] {
         &self.g[r * self.d..(r + 1) * self.d]
     }
@@ -106,6 +118,10 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     let d = rows.d;
     let m = rows.len();
     let mut alpha = DVector::from_column_slice(start);
+    // The rows again, column by column: `G·α` is then `d` sweeps down contiguous columns
+    // (independent multiply-adds, which vectorise) instead of `m` short dot products, each
+    // a chain of dependent additions.
+    let cols = rows.columns();
     let mut z = vec![0.0; m];
     let mut slope = vec![0.0; m];
     let mut active = vec![false; m];
@@ -131,8 +147,9 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         // The rows that miss at `α`.
         let mut changed = 0;
         let mut on_count = 0;
+        z.copy_from_slice(&rows.b);
+        add_product(&cols, m, alpha.as_slice(), &mut z);
         for r in 0..m {
-            z[r] = rows.b[r] + dot(rows.row(r), alpha.as_slice());
             let on = z[r] > 0.0;
             changed += usize::from(on != active[r]);
             on_count += usize::from(on);
@@ -221,9 +238,10 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         let (mut c1, mut c2) = (lambda * ad, lambda * dd);
         let (mut f_const, mut f_lin, mut f_quad) = (0.0, 0.0, 0.0);
         switching.clear();
+        slope.fill(0.0);
+        add_product(&cols, m, delta.as_slice(), &mut slope);
         for r in 0..m {
-            let sl = dot(rows.row(r), delta.as_slice());
-            slope[r] = sl;
+            let sl = slope[r];
             let (at0, at1) = (z[r] > 0.0, z[r] + sl > 0.0);
             if at0 && at1 {
                 let w = rows.w[r];
@@ -312,6 +330,18 @@ fn line_search(slopes: impl Fn(f64) -> (f64, f64)) -> f64 {
     }
     // Out of steps: the largest point known not to overshoot.
     lo
+}
+
+/// `out += G·x` for `G` (`m` rows) stored column by column.
+fn add_product(cols: &[f64], m: usize, x: &[f64], out: &mut [f64]) {
+    for (col, &xk) in cols.chunks_exact(m.max(1)).zip(x) {
+        if xk == 0.0 {
+            continue;
+        }
+        for (o, c) in out.iter_mut().zip(col) {
+            *o += xk * c;
+        }
+    }
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
