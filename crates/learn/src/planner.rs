@@ -83,6 +83,11 @@ pub struct Planner {
     v: Vec<f64>,
     pol: Vec<u8>,
     blocked: Vec<bool>,
+    /// `nbr` with every move into a blocked cell voided ([`NONE`]): the moves possible now,
+    /// one load each in the solver's inner loops.
+    open: Vec<[u32; 4]>,
+    /// The cells `open` has voided moves into, to restore them at the next block.
+    voided: Vec<u32>,
     /// Whether `v`/`pol` hold a solution with `blocked` (false: use the base solution).
     use_work: bool,
     state: Vec<u8>,
@@ -125,6 +130,8 @@ impl Planner {
             v: vec![0.0; n],
             pol: vec![NO_ACTION; n],
             blocked: vec![false; n],
+            open: grid.neighbour_table(),
+            voided: Vec::with_capacity(n),
             use_work: false,
             state: vec![0; n],
             stack: Vec::with_capacity(n),
@@ -167,7 +174,7 @@ impl Planner {
     }
 
     fn solve_base(&mut self) {
-        self.blocked.fill(false);
+        self.clear_blocked();
         self.use_work = false;
         self.active.clear();
         self.active.extend(0..self.grid.len() as u32);
@@ -342,11 +349,41 @@ impl Planner {
         }
     }
 
+    /// No cell blocked: `blocked` all false, `open` = `nbr`.
+    fn clear_blocked(&mut self) {
+        for i in 0..self.voided.len() {
+            let b = self.voided[i] as usize;
+            self.blocked[b] = false;
+            for a in 0..4 {
+                let t = self.nbr[b][a];
+                if t != NONE {
+                    self.open[t as usize] = self.nbr[t as usize];
+                }
+            }
+        }
+        self.voided.clear();
+    }
+
     fn set_blocked(&mut self, blocked: &[Cell]) {
-        self.blocked.fill(false);
+        self.clear_blocked();
         for &b in blocked {
             if let Some(i) = self.grid.index(b) {
+                if self.blocked[i] {
+                    continue;
+                }
                 self.blocked[i] = true;
+                self.voided.push(i as u32);
+                for a in 0..4 {
+                    let t = self.nbr[i][a];
+                    if t != NONE {
+                        for m in self.open[t as usize].iter_mut() {
+                            if *m == i as u32 {
+                                // The move from `t` into `i`.
+                                *m = NONE;
+                            }
+                        }
+                    }
+                }
             }
         }
         if blocked.is_empty() {
@@ -451,12 +488,8 @@ impl Planner {
     /// The cell index reached by move `a` from `s`, if the move is possible.
     #[inline]
     fn target(&self, s: usize, a: usize) -> Option<usize> {
-        let t = self.nbr[s][a];
-        if t == NONE || self.blocked[t as usize] {
-            None
-        } else {
-            Some(t as usize)
-        }
+        let t = self.open[s][a];
+        (t != NONE).then_some(t as usize)
     }
 
     fn greedy_initial(&self, s: usize) -> u8 {
@@ -480,23 +513,47 @@ impl Planner {
     /// Best action at `s` under `self.v`, with the tie-break: `(action, q)`.
     #[inline]
     fn best_action(&self, s: usize) -> (u8, f64) {
+        let (a, q, _) = self.best_action_and_q(s, NO_ACTION);
+        (a, q)
+    }
+
+    /// [`Planner::best_action`], and the value of move `cur` (−∞ if it is not a possible
+    /// move): the improvement sweep needs both, and they share every load.
+    #[inline]
+    fn best_action_and_q(&self, s: usize, cur: u8) -> (u8, f64, f64) {
+        let nb = self.open[s];
+        let r = &self.rewards.moves[4 * s..4 * s + 4];
         let mut qs = [f64::NEG_INFINITY; 4];
         let mut max = f64::NEG_INFINITY;
-        for (a, q) in qs.iter_mut().enumerate() {
-            if let Some(t) = self.target(s, a) {
-                *q = self.rewards.moves[4 * s + a] + self.gamma * self.v[t];
-                max = max.max(*q);
+        for a in 0..4 {
+            let t = nb[a];
+            if t != NONE {
+                let q = r[a] + self.gamma * self.v[t as usize];
+                qs[a] = q;
+                // (Rewards are finite — `install` makes them so — and so is every q.)
+                if q > max {
+                    max = q;
+                }
             }
         }
+        let cur_q = if cur < 4 {
+            qs[cur as usize]
+        } else {
+            f64::NEG_INFINITY
+        };
         if max == f64::NEG_INFINITY {
-            return (NO_ACTION, self.rewards.stay[s] + self.gamma * self.v[s]);
+            return (
+                NO_ACTION,
+                self.rewards.stay[s] + self.gamma * self.v[s],
+                cur_q,
+            );
         }
         for (a, q) in qs.iter().enumerate() {
             if *q >= max - self.tol {
-                return (a as u8, *q);
+                return (a as u8, *q, cur_q);
             }
         }
-        (NO_ACTION, max)
+        (NO_ACTION, max, cur_q)
     }
 
     /// Policy iteration on `self.pol`/`self.v` over the `active` cells (the others' values
@@ -521,17 +578,7 @@ impl Planner {
                     continue;
                 }
                 let cur = self.pol[s];
-                let cur_q = if cur < 4 {
-                    match self.target(s, cur as usize) {
-                        Some(t) => {
-                            self.rewards.moves[4 * s + cur as usize] + self.gamma * self.v[t]
-                        }
-                        None => f64::NEG_INFINITY,
-                    }
-                } else {
-                    f64::NEG_INFINITY
-                };
-                let (a, q) = self.best_action(s);
+                let (a, q, cur_q) = self.best_action_and_q(s, cur);
                 self.tie[s] = a;
                 if a != cur && q > cur_q + self.tol {
                     self.pol[s] = a;
@@ -608,8 +655,8 @@ impl Planner {
                 self.v[u] = sum / (1.0 - disc);
                 for i in (1..len).rev() {
                     let w = self.stack[p + i] as usize;
-                    let next = self.succ(w);
-                    self.v[w] = self.reward_of(w) + g * self.v[next];
+                    let (r, next) = self.step_of(w);
+                    self.v[w] = r + g * self.v[next];
                     self.state[w] = 2;
                 }
                 self.state[u] = 2;
@@ -617,8 +664,8 @@ impl Planner {
             }
             while let Some(w) = self.stack.pop() {
                 let w = w as usize;
-                let next = self.succ(w);
-                self.v[w] = self.reward_of(w) + g * self.v[next];
+                let (r, next) = self.step_of(w);
+                self.v[w] = r + g * self.v[next];
                 self.state[w] = 2;
             }
         }
@@ -634,6 +681,20 @@ impl Planner {
             }
         }
         s
+    }
+
+    /// The reward of the current move at `s` and the cell it leads to (staying where the
+    /// move is not possible): one load of the move for both.
+    #[inline]
+    fn step_of(&self, s: usize) -> (f64, usize) {
+        let a = self.pol[s];
+        if a < 4 {
+            let t = self.nbr[s][a as usize];
+            if t != NONE {
+                return (self.rewards.moves[4 * s + a as usize], t as usize);
+            }
+        }
+        (self.rewards.stay[s], s)
     }
 
     #[inline]
