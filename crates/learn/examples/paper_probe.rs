@@ -2,7 +2,8 @@
 //! `paper_probe SIZES STEPS [all|exact|paper]`, e.g. `paper_probe 5,10,15 2,5 paper`;
 //! `MAXIT=n` caps the paper's iterations (per order), `REVERSE=1` drives the staircase
 //! backwards, `TURNS=1` reads STEPS as numbers of turns (`synth::staircase_turns`),
-//! `ORDER=auto|n` sets the paper's Legendre order (default 6), `SEED`, `GAMMA`.
+//! `ORDER=auto|n` sets the paper's Legendre order (default 6), `SEED`, `GAMMA`, `ONLY=legendre`
+//! or `ONLY=indicator` runs one basis.
 use apprentice_learn::basis::BasisKind;
 use apprentice_learn::grid::Grid;
 use apprentice_learn::learn::{LearnOptions, Method, OrderChoice, RewardChoice, learn};
@@ -67,6 +68,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     BasisKind::Indicator,
                     OrderChoice::Fixed(6),
                 ));
+            }
+            // ONLY=legendre|indicator: one basis of the paper's method (for profiling).
+            if let Ok(only) = std::env::var("ONLY") {
+                configs.retain(|c| c.1 != Method::Paper || c.2.name() == only);
             }
             for (name, method, basis, order) in configs {
                 let o = LearnOptions {

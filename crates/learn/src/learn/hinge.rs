@@ -32,6 +32,10 @@ const LARGE_BASIS: usize = 36;
 /// Newton steps at most for a large basis.
 const MAX_STEPS_LARGE: usize = 15;
 
+/// Newton steps after which the rows' values `b + Gα` are computed afresh instead of
+/// carried.
+const RECOMPUTE: usize = 16;
+
 /// Bisection steps of the line search (`2⁻⁴⁰` of the step).
 const SEARCH_STEPS: usize = 40;
 
@@ -147,8 +151,12 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         // The rows that miss at `α`.
         let mut changed = 0;
         let mut on_count = 0;
-        z.copy_from_slice(&rows.b);
-        add_product(&cols, m, alpha.as_slice(), &mut z);
+        // `z = b + Gα`, carried from step to step as `z + τ·Gδ` (the line search has `Gδ`),
+        // and recomputed now and then so that rounding cannot build up.
+        if steps % RECOMPUTE == 1 {
+            z.copy_from_slice(&rows.b);
+            add_product(&cols, m, alpha.as_slice(), &mut z);
+        }
         for r in 0..m {
             let on = z[r] > 0.0;
             changed += usize::from(on != active[r]);
@@ -281,6 +289,9 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         };
         let (f0, f1) = (objective_at(0.0), objective_at(tau));
         alpha += tau * &delta;
+        for (zr, sl) in z.iter_mut().zip(&slope) {
+            *zr += tau * sl;
+        }
         full = tau >= 1.0 - 1e-9;
         if f0 - f1 <= STALL * f0 {
             // Far below what changes any decision: flat directions only.
