@@ -730,7 +730,7 @@ impl<'p, 'a> Learner<'p, 'a> {
                     }
                 }
             }
-            let mut fit_rows = super::hinge::Rows::new(space.dim());
+            let mut fit_rows = super::hinge::Rows::with_capacity(space.dim(), rows.len());
             self.dense_rows(space, rows, Mode::Shape(limit), &mut |row, g| {
                 let w = match row.kind {
                     RowKind::Hard => HARD_WEIGHT,
@@ -910,6 +910,10 @@ impl<'p, 'a> Learner<'p, 'a> {
         // Shaping programs take every row, in list order: the cached ones are handed out
         // as they are (the margin program skips rows, and is solved once per cut round).
         let mut rows_cache = self.row_cache.borrow_mut();
+        if mode != Mode::Margin {
+            let have = rows_cache.len();
+            rows_cache.reserve((rows.len() * d).saturating_sub(have));
+        }
         let cached = if mode == Mode::Margin || d == 0 {
             0
         } else {

@@ -51,11 +51,16 @@ pub struct Rows {
 
 impl Rows {
     pub fn new(d: usize) -> Rows {
+        Rows::with_capacity(d, 0)
+    }
+
+    /// Room for `rows` rows without growing.
+    pub fn with_capacity(d: usize, rows: usize) -> Rows {
         Rows {
             d,
-            g: Vec::new(),
-            w: Vec::new(),
-            b: Vec::new(),
+            g: Vec::with_capacity(rows * d),
+            w: Vec::with_capacity(rows),
+            b: Vec::with_capacity(rows),
         }
     }
 
