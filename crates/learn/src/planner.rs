@@ -889,6 +889,48 @@ mod tests {
         }
     }
 
+    /// One planner re-planned again and again — blocks that overlap, touch, repeat a cell,
+    /// clear, and a new reward in between — answers each time exactly as a fresh planner:
+    /// the moves voided for one block are all restored for the next.
+    #[test]
+    fn a_reused_planner_answers_as_a_fresh_one() {
+        let g = Grid::unit(8, 6).unwrap();
+        let n = g.len();
+        let goal = Cell::new(7, 5);
+        let start = Cell::new(0, 0);
+        let mut reused = Planner::new(g, RewardTable::from_cells(&lcg_rewards(n, 5)), 0.9, goal);
+        let mut x = 11_u64;
+        for step in 0..80u64 {
+            if step % 20 == 19 {
+                reused.set_rewards(RewardTable::from_cells(&lcg_rewards(n, step)));
+            }
+            let mut blocked = Vec::new();
+            for _ in 0..(step % 5) {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+                let c = g.cell(((x >> 33) as usize) % n).unwrap();
+                if c != goal && c != start {
+                    // Now and then the same cell twice, or its neighbour.
+                    blocked.push(c);
+                    if x % 3 == 0 {
+                        blocked.push(c);
+                    }
+                    if x % 5 == 0 && c.col + 1 < 8 && Cell::new(c.col + 1, c.row) != goal {
+                        blocked.push(Cell::new(c.col + 1, c.row));
+                    }
+                }
+            }
+            let rewards = reused.rewards().clone();
+            let mut fresh = Planner::new(g, rewards, 0.9, goal);
+            let a = reused.replan(start, &blocked).unwrap().path.to_vec();
+            let b = fresh.replan(start, &blocked).unwrap().path.to_vec();
+            assert_eq!(a, b, "step {step}, blocked {blocked:?}");
+            assert_eq!(reused.policy(), fresh.policy(), "step {step}");
+            for (u, w) in reused.values().iter().zip(fresh.values()) {
+                assert!((u - w).abs() <= 1e-9 * (1.0 + w.abs()), "step {step}");
+            }
+        }
+    }
+
     #[test]
     fn follows_the_rewarded_corridor() {
         // Reward 0 along row 0 and column 4, −1 elsewhere; goal at (4,3).
