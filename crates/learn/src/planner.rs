@@ -911,10 +911,10 @@ mod tests {
                 if c != goal && c != start {
                     // Now and then the same cell twice, or its neighbour.
                     blocked.push(c);
-                    if x % 3 == 0 {
+                    if x.is_multiple_of(3) {
                         blocked.push(c);
                     }
-                    if x % 5 == 0 && c.col + 1 < 8 && Cell::new(c.col + 1, c.row) != goal {
+                    if x.is_multiple_of(5) && c.col + 1 < 8 && Cell::new(c.col + 1, c.row) != goal {
                         blocked.push(Cell::new(c.col + 1, c.row));
                     }
                 }
