@@ -1,4 +1,6 @@
-//! Runs the default learner on an L route and prints its LP work (for profiling).
+//! Runs the default learner on an L route and prints its LP work (for profiling):
+//! `learn_probe N REPS`; `TRACE=1` prints each stage with its time, `QUIET=1` only the min and
+//! median over the runs.
 use apprentice_learn::grid::Grid;
 use apprentice_learn::learn::{LearnOptions, learn};
 use apprentice_learn::route::Route;
