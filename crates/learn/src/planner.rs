@@ -673,14 +673,7 @@ impl Planner {
 
     #[inline]
     fn succ(&self, s: usize) -> usize {
-        let a = self.pol[s];
-        if a < 4 {
-            let t = self.nbr[s][a as usize];
-            if t != NONE {
-                return t as usize;
-            }
-        }
-        s
+        self.step_of(s).1
     }
 
     /// The reward of the current move at `s` and the cell it leads to (staying where the
@@ -699,12 +692,7 @@ impl Planner {
 
     #[inline]
     fn reward_of(&self, s: usize) -> f64 {
-        let a = self.pol[s];
-        if a < 4 && self.nbr[s][a as usize] != NONE {
-            self.rewards.moves[4 * s + a as usize]
-        } else {
-            self.rewards.stay[s]
-        }
+        self.step_of(s).0
     }
 
     /// Follows the current policy from cell index `s`.
