@@ -254,6 +254,19 @@ fn out_of_range() {
         "safety.kobuki_stream_timeout_ms",
         Some(2),
     );
+    let e = assert_refused(
+        "[capture]\nenabled = true\nmax_file_mb = 0\n",
+        ProblemKind::OutOfRange,
+        "capture.max_file_mb",
+        Some(3),
+    );
+    assert!(e.to_string().contains("from 1 to 4096 MB"), "{e}");
+    assert_refused(
+        "[capture]\nkeep_files = 0\n",
+        ProblemKind::OutOfRange,
+        "capture.keep_files",
+        Some(2),
+    );
     assert_refused(
         "[diagnostics]\nstatus_rate_hz = 5\n",
         ProblemKind::OutOfRange,

@@ -75,7 +75,14 @@ fn counted(f: impl FnOnce()) -> usize {
 
 #[test]
 fn the_control_thread_does_not_allocate_while_teaching_or_driving() {
-    let mut rig = Rig::start("alloc");
+    // With the serial capture on: its tap is on the hot path too.
+    let mut rig = Rig::with(
+        "alloc",
+        RigOptions {
+            tweak: Box::new(|c| c.capture.enabled = true),
+            ..RigOptions::default()
+        },
+    );
     let (x1, y1) = centre(4, 1);
     let (x2, y2) = centre(4, 4);
     rig.run("press B0\nwait-until mode teaching timeout 5s\nwait 500ms");
@@ -114,4 +121,13 @@ fn the_control_thread_does_not_allocate_while_teaching_or_driving() {
         reopening > 0,
         "the counter saw nothing on the control thread"
     );
+    // The capture really ran (so its tap was on the path counted above).
+    let state = rig.state.path().to_path_buf();
+    rig.stop();
+    let captured: u64 = apprentice::daemon::capture::capture_files(&state.join("captures"))
+        .iter()
+        .filter_map(|f| std::fs::metadata(f).ok())
+        .map(|m| m.len())
+        .sum();
+    assert!(captured > 20_000, "{captured} bytes captured");
 }

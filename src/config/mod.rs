@@ -16,10 +16,10 @@ use std::time::Duration;
 
 pub use error::{ConfigError, Problem, ProblemKind};
 pub use schema::{
-    ArenaConfig, Basis, ButtonsConfig, Config, DiagnosticsConfig, GridConfig, LandmarkConfig,
-    LearningConfig, LocalizationConfig, LogTarget, LoggingConfig, Method, MotionConfig,
-    MountConfig, Order, SafetyConfig, SerialConfig, SerialPortConfig, StarGazerConfig, StateConfig,
-    TeachingConfig,
+    ArenaConfig, Basis, ButtonsConfig, CaptureConfig, Config, DiagnosticsConfig, GridConfig,
+    LandmarkConfig, LearningConfig, LocalizationConfig, LogTarget, LoggingConfig, Method,
+    MotionConfig, MountConfig, Order, SafetyConfig, SerialConfig, SerialPortConfig,
+    StarGazerConfig, StateConfig, TeachingConfig,
 };
 pub use validate::{KOBUKI_MAX_SPEED, KOBUKI_MAX_TURN_RATE};
 

@@ -22,6 +22,7 @@ pub struct Config {
     pub buttons: ButtonsConfig,
     pub safety: SafetyConfig,
     pub state: StateConfig,
+    pub capture: CaptureConfig,
     pub diagnostics: DiagnosticsConfig,
     /// `[ipc]`: which iceoryx2 domain the services live in (the clients read the same table).
     pub ipc: crate::diag::IpcSettings,
@@ -403,6 +404,30 @@ impl Default for StateConfig {
     fn default() -> Self {
         Self {
             dir: PathBuf::from("/var/lib/apprentice"),
+        }
+    }
+}
+
+/// `[capture]`: the daemon's own recording of both serial links (every byte each way, and
+/// every port opened or lost) into `<state.dir>/captures/`, in the capture format that
+/// `apprentice decode` and the replay tests read.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CaptureConfig {
+    /// Off by default: a robot that records all day writes ~25 MB an hour.
+    pub enabled: bool,
+    /// A new file is started when the current one reaches this size.
+    pub max_file_mb: u64,
+    /// The oldest files beyond this many are removed.
+    pub keep_files: u64,
+}
+
+impl Default for CaptureConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            max_file_mb: 64,
+            keep_files: 8,
         }
     }
 }

@@ -598,6 +598,8 @@ fn rest(c: &Config, k: &mut Checker<'_>) {
             "must not be empty".into(),
         );
     }
+    k.int("capture.max_file_mb", c.capture.max_file_mb, 1, 4096, "MB");
+    k.int("capture.keep_files", c.capture.keep_files, 1, 1000, "");
     let d = &c.diagnostics;
     k.range(
         "diagnostics.status_rate_hz",

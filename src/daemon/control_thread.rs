@@ -4,7 +4,9 @@
 //!
 //! Per Kobuki read: every complete feedback frame → [`Controller::poll_kobuki`] → its Base
 //! Control frame written at once, then the StarGazer's next paced command byte, if due. Lost
-//! ports (EIO, EOF, a write error) are closed and reopened with back-off.
+//! ports (EIO, EOF, a write error) are closed and reopened with back-off. With `[capture]`
+//! enabled every byte read and written, and every port opened or lost, also goes to the capture
+//! thread through a [`Tap`] (copied, never waited for).
 
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -13,6 +15,7 @@ use std::time::{Duration, Instant};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio_serial::SerialStream;
 
+use super::capture::Tap;
 use super::clock::SharedClock;
 use super::controller::Controller;
 use super::health::Health;
@@ -34,6 +37,8 @@ pub struct ControlThreadSetup {
     pub health: Arc<Health>,
     /// Try SCHED_FIFO for this thread.
     pub realtime: bool,
+    /// Where the serial traffic is recorded (`[capture] enabled`).
+    pub capture: Option<Tap>,
 }
 
 /// Reads into `buf` from the port, or never completes while it is closed.
@@ -69,6 +74,7 @@ struct Shell {
     clock: SharedClock,
     health: Arc<Health>,
     last_frame: Option<Instant>,
+    capture: Option<Tap>,
 }
 
 async fn control_loop(ctl: &mut Controller, setup: ControlThreadSetup) {
@@ -78,6 +84,7 @@ async fn control_loop(ctl: &mut Controller, setup: ControlThreadSetup) {
         clock: setup.clock,
         health: setup.health,
         last_frame: None,
+        capture: setup.capture,
     };
     let mut kbuf = [0u8; 1024];
     let mut sbuf = [0u8; 512];
@@ -100,12 +107,16 @@ async fn control_loop(ctl: &mut Controller, setup: ControlThreadSetup) {
             biased;
             r = read_some(&mut sh.kobuki.stream, &mut kbuf) => match r {
                 Ok(0) => sh.lost(ctl, Device::Kobuki, std::io::ErrorKind::UnexpectedEof),
-                Ok(n) => sh.kobuki_bytes(ctl, &kbuf[..n]).await,
+                Ok(n) => {
+                    sh.tap(Device::Kobuki, Dir::Rx, &kbuf[..n]);
+                    sh.kobuki_bytes(ctl, &kbuf[..n]).await;
+                }
                 Err(e) => sh.lost(ctl, Device::Kobuki, e.kind()),
             },
             r = read_some(&mut sh.stargazer.stream, &mut sbuf) => match r {
                 Ok(0) => sh.lost(ctl, Device::StarGazer, std::io::ErrorKind::UnexpectedEof),
                 Ok(n) => {
+                    sh.tap(Device::StarGazer, Dir::Rx, &sbuf[..n]);
                     let now = sh.clock.now();
                     ctl.stargazer_bytes(&sbuf[..n], now);
                 }
@@ -124,13 +135,33 @@ async fn control_loop(ctl: &mut Controller, setup: ControlThreadSetup) {
     }
     // The base stops now, whatever it was doing.
     let stop = ctl.stop_frame();
-    if let Some(s) = sh.kobuki.stream.as_mut() {
-        let _ = s.write_all(stop.as_bytes()).await;
+    if let Some(s) = sh.kobuki.stream.as_mut()
+        && s.write_all(stop.as_bytes()).await.is_ok()
+    {
         let _ = s.flush().await;
+        sh.tap(Device::Kobuki, Dir::Tx, stop.as_bytes());
     }
 }
 
+/// Which way captured bytes went.
+#[derive(Clone, Copy)]
+enum Dir {
+    Rx,
+    Tx,
+}
+
 impl Shell {
+    /// Hands traffic to the capture, if it is on.
+    fn tap(&self, device: Device, dir: Dir, bytes: &[u8]) {
+        if let Some(tap) = &self.capture {
+            let now = self.clock.now();
+            match dir {
+                Dir::Rx => tap.rx(now, device, bytes),
+                Dir::Tx => tap.tx(now, device, bytes),
+            }
+        }
+    }
+
     fn reconnect(&mut self, ctl: &mut Controller, now: Duration) {
         for device in [Device::Kobuki, Device::StarGazer] {
             let link = match device {
@@ -139,17 +170,22 @@ impl Shell {
             };
             match link.try_open(now) {
                 Attempt::Nothing => {}
-                Attempt::Opened => match device {
-                    Device::Kobuki => {
-                        self.health.kobuki_open.store(true, Ordering::Release);
-                        self.last_frame = None;
-                        ctl.kobuki_opened(now);
+                Attempt::Opened => {
+                    if let Some(tap) = &self.capture {
+                        tap.opened(now, device);
                     }
-                    Device::StarGazer => {
-                        self.health.stargazer_open.store(true, Ordering::Release);
-                        ctl.stargazer_opened(now);
+                    match device {
+                        Device::Kobuki => {
+                            self.health.kobuki_open.store(true, Ordering::Release);
+                            self.last_frame = None;
+                            ctl.kobuki_opened(now);
+                        }
+                        Device::StarGazer => {
+                            self.health.stargazer_open.store(true, Ordering::Release);
+                            ctl.stargazer_opened(now);
+                        }
                     }
-                },
+                }
                 Attempt::Failed {
                     error,
                     retry_in,
@@ -179,6 +215,9 @@ impl Shell {
 
     fn lost(&mut self, ctl: &mut Controller, device: Device, kind: std::io::ErrorKind) {
         let now = self.clock.now();
+        if let Some(tap) = &self.capture {
+            tap.closed(now, device, kind);
+        }
         match device {
             Device::Kobuki => {
                 self.kobuki.close(now);
@@ -206,6 +245,7 @@ impl Shell {
                 self.lost(ctl, Device::Kobuki, e.kind());
                 return;
             }
+            self.tap(Device::Kobuki, Dir::Tx, frame.as_bytes());
             let written = Instant::now();
             let period = self
                 .last_frame
@@ -224,8 +264,9 @@ impl Shell {
         let Some(port) = self.stargazer.stream.as_mut() else {
             return;
         };
-        if let Err(e) = port.write_all(&[byte]).await {
-            self.lost(ctl, Device::StarGazer, e.kind());
+        match port.write_all(&[byte]).await {
+            Ok(()) => self.tap(Device::StarGazer, Dir::Tx, &[byte]),
+            Err(e) => self.lost(ctl, Device::StarGazer, e.kind()),
         }
     }
 }

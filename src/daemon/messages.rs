@@ -55,6 +55,49 @@ pub struct Sample {
     pub quality: f64,
 }
 
+/// Bytes of one [`Chunk`] at most: a read or write longer than this goes as several.
+pub const CHUNK_BYTES: usize = 256;
+
+/// What happened on a serial link, for the capture.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ChunkKind {
+    /// Bytes read from the device.
+    Rx,
+    /// Bytes written to the device.
+    Tx,
+    /// The port was opened (the capture thread knows its path).
+    Opened,
+    /// The port was closed or lost, and why.
+    Closed(std::io::ErrorKind),
+}
+
+/// A piece of serial traffic, copied out of the control thread's buffers.
+#[derive(Debug, Clone, Copy)]
+pub struct Chunk {
+    /// The daemon's clock.
+    pub t: Duration,
+    pub device: Device,
+    pub kind: ChunkKind,
+    pub len: u16,
+    pub data: [u8; CHUNK_BYTES],
+}
+
+impl Chunk {
+    pub fn bytes(&self) -> &[u8] {
+        &self.data[..usize::from(self.len).min(CHUNK_BYTES)]
+    }
+}
+
+/// control → capture.
+// A boxed chunk would allocate on the control thread; the bounded channel's slots are
+// allocated once, at their full size.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy)]
+pub enum CaptureMsg {
+    Chunk(Chunk),
+    Shutdown,
+}
+
 /// control → recorder.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum RecorderMsg {

@@ -12,10 +12,14 @@
 //!       (iceoryx2 endpoint)  (demos/*.csv) (model.json)  (re-plans)    (READY, WATCHDOG)
 //! ```
 //!
+//! With `[capture] enabled` the control thread also copies its serial traffic to a capture
+//! thread (`captures/*.apcap`), as it sends samples to the recorder: `try_send`, never waiting.
+//!
 //! [`Daemon::start`] builds everything from a validated [`Config`] and an injected [`Clock`]
 //! — the monotonic clock for `apprentice run`, the simulator's for `apprentice sim` and the
 //! end-to-end tests — so the very same code runs on the robot and in simulation.
 
+pub mod capture;
 pub mod clock;
 pub mod control_thread;
 pub mod controller;
@@ -37,6 +41,7 @@ pub mod supervisor;
 pub mod timing;
 
 use std::fmt;
+use std::sync::atomic::AtomicU64;
 use std::sync::mpsc::{SyncSender, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -51,7 +56,7 @@ use crate::config::Config;
 use crate::control::mode::Device;
 use crate::diag::{EventKind, IpcSettings};
 use controller::{Controller, ControllerSetup, Links};
-use messages::{LearnerMsg, PlannerMsg, RecorderMsg, ToIpc};
+use messages::{CaptureMsg, LearnerMsg, PlannerMsg, RecorderMsg, ToIpc};
 use serial::PortSpec;
 
 /// How the daemon is started.
@@ -121,6 +126,7 @@ pub struct Daemon {
     report: StartReport,
     control: Option<JoinHandle<Result<(), String>>>,
     recorder: Option<(SyncSender<RecorderMsg>, JoinHandle<()>)>,
+    capture: Option<(SyncSender<CaptureMsg>, JoinHandle<()>)>,
     learner: Option<(SyncSender<LearnerMsg>, JoinHandle<()>)>,
     planner: Option<(SyncSender<PlannerMsg>, JoinHandle<()>)>,
     ipc: Option<(SyncSender<ToIpc>, JoinHandle<()>)>,
@@ -229,6 +235,7 @@ impl Daemon {
             report,
             control: None,
             recorder: None,
+            capture: None,
             learner: None,
             planner: None,
             ipc: Some((ipc_tx.clone(), ipc_handle)),
@@ -251,6 +258,31 @@ impl Daemon {
                 recorder::run(rec_setup, rec_links)
             })?,
         ));
+
+        let capture_tap = if c.capture.enabled {
+            let (cap_tx, cap_rx) = sync_channel(CAPTURE_QUEUE);
+            let dropped = Arc::new(AtomicU64::new(0));
+            let cap_setup = capture::CaptureSetup {
+                dir: state.captures(),
+                max_file_bytes: c.capture.max_file_mb.saturating_mul(1 << 20),
+                keep_files: usize::try_from(c.capture.keep_files).unwrap_or(usize::MAX),
+                kobuki_port: c.kobuki.port.clone(),
+                stargazer_port: c.stargazer.port.clone(),
+                origin_unix_ns: origin_unix_ns(opts.clock.now()),
+            };
+            let cap_links = capture::CaptureLinks {
+                rx: cap_rx,
+                ipc: ipc_tx.clone(),
+                dropped: dropped.clone(),
+            };
+            daemon.capture = Some((
+                cap_tx.clone(),
+                spawn("apprentice-cap", move || capture::run(cap_setup, cap_links))?,
+            ));
+            Some(capture::Tap::new(cap_tx, dropped))
+        } else {
+            None
+        };
 
         let learn_setup = learner::LearnerSetup {
             grid: learn_grid,
@@ -335,6 +367,7 @@ impl Daemon {
             stop: opts.stop.clone(),
             health,
             realtime: opts.realtime,
+            capture: capture_tap,
         };
         daemon.control = Some(spawn("apprentice-ctl", move || {
             control_thread::run(ctl, thread_setup)
@@ -389,6 +422,11 @@ impl Daemon {
             let _ = tx.send(RecorderMsg::Shutdown);
             let _ = h.join();
         }
+        // After the control thread: its last bytes (the stop frame) are in the capture.
+        if let Some((tx, h)) = self.capture.take() {
+            let _ = tx.send(CaptureMsg::Shutdown);
+            let _ = h.join();
+        }
         if let Some((tx, h)) = self.learner.take() {
             let _ = tx.send(LearnerMsg::Shutdown);
             let _ = h.join();
@@ -416,6 +454,19 @@ impl Drop for Daemon {
             self.ipc_stop.request();
         }
     }
+}
+
+/// Chunks the capture channel holds (256 bytes each; the two links make about 200 a second).
+const CAPTURE_QUEUE: usize = 4096;
+
+/// The wall-clock time at the daemon clock's zero, for the capture's header (0 if the clock is
+/// before the epoch).
+fn origin_unix_ns(now: Duration) -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .ok()
+        .and_then(|wall| wall.checked_sub(now))
+        .map_or(0, |o| u64::try_from(o.as_nanos()).unwrap_or(0))
 }
 
 fn describe_ipc(s: &IpcSettings) -> String {

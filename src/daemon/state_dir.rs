@@ -8,6 +8,7 @@
 //! demos/<stamp>.csv                finished demonstrations
 //! demos/<stamp>.csv.partial        the one being recorded (flushed ≥ 1/s)
 //! demos/<stamp>.recovered.csv      a .partial found at start (a crash mid-teach), torn line cut
+//! captures/<stamp>.apcap           serial captures, both devices (`[capture] enabled`)
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -37,6 +38,10 @@ impl StateDir {
 
     pub fn demos(&self) -> PathBuf {
         self.root.join("demos")
+    }
+
+    pub fn captures(&self) -> PathBuf {
+        self.root.join("captures")
     }
 
     /// Creates the directories; the error names the one that failed.

@@ -1,0 +1,586 @@
+//! Serial captures (`[capture] enabled`): the daemon records both links itself.
+//!
+//! The control thread's [`Tap`] copies every byte it reads from or writes to a device, and every
+//! port opened or lost, into fixed-size [`Chunk`]s on a bounded channel: `try_send`, so nothing
+//! is allocated and nothing waits; when the channel is full the chunk is dropped and counted.
+//! The capture thread appends the chunks to `captures/<stamp>.apcap` in the capture format of
+//! `apprentice_protocol::capture` (what `apprentice decode` and the replay tests read), flushed
+//! every second and fsync'd when a file is closed. A file that reaches `max_file_bytes` is
+//! closed and the next one begins with an `opened` record for each port then open, so every
+//! file decodes on its own; the oldest files beyond `keep_files` are removed.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError};
+use std::time::{Duration, Instant};
+
+use apprentice_protocol::capture::{self as format, Recorder};
+
+use super::messages::{CHUNK_BYTES, CaptureMsg, Chunk, ChunkKind, ToIpc};
+use super::state_dir::stamp;
+use crate::control::mode::Device;
+use crate::diag::EventKind;
+
+/// How often the capture is flushed to the operating system (a crash of the daemon loses at
+/// most this much; the file is fsync'd when it is closed).
+const FLUSH_EVERY: Duration = Duration::from_secs(1);
+
+/// The control thread's end: copies traffic into chunks and hands them over without waiting.
+#[derive(Debug, Clone)]
+pub struct Tap {
+    tx: SyncSender<CaptureMsg>,
+    dropped: Arc<AtomicU64>,
+}
+
+impl Tap {
+    /// `dropped` counts the chunks a full channel refused (the capture thread reports it).
+    pub fn new(tx: SyncSender<CaptureMsg>, dropped: Arc<AtomicU64>) -> Self {
+        Self { tx, dropped }
+    }
+
+    /// Bytes read from `device`.
+    pub fn rx(&self, t: Duration, device: Device, bytes: &[u8]) {
+        self.bytes(t, device, ChunkKind::Rx, bytes);
+    }
+
+    /// Bytes written to `device`.
+    pub fn tx(&self, t: Duration, device: Device, bytes: &[u8]) {
+        self.bytes(t, device, ChunkKind::Tx, bytes);
+    }
+
+    pub fn opened(&self, t: Duration, device: Device) {
+        self.send(chunk(t, device, ChunkKind::Opened, &[]));
+    }
+
+    pub fn closed(&self, t: Duration, device: Device, why: std::io::ErrorKind) {
+        self.send(chunk(t, device, ChunkKind::Closed(why), &[]));
+    }
+
+    fn bytes(&self, t: Duration, device: Device, kind: ChunkKind, bytes: &[u8]) {
+        for piece in bytes.chunks(CHUNK_BYTES) {
+            self.send(chunk(t, device, kind, piece));
+        }
+    }
+
+    fn send(&self, c: Chunk) {
+        match self.tx.try_send(CaptureMsg::Chunk(c)) {
+            Ok(()) => {}
+            Err(TrySendError::Full(_)) => {
+                self.dropped.fetch_add(1, Ordering::Relaxed);
+            }
+            // The capture thread has stopped (it said why); the traffic goes unrecorded.
+            Err(TrySendError::Disconnected(_)) => {}
+        }
+    }
+}
+
+fn chunk(t: Duration, device: Device, kind: ChunkKind, piece: &[u8]) -> Chunk {
+    let mut data = [0u8; CHUNK_BYTES];
+    let n = piece.len().min(CHUNK_BYTES);
+    data[..n].copy_from_slice(&piece[..n]);
+    Chunk {
+        t,
+        device,
+        kind,
+        // `n ≤ CHUNK_BYTES` < 65536.
+        len: n as u16,
+        data,
+    }
+}
+
+pub struct CaptureSetup {
+    pub dir: PathBuf,
+    pub max_file_bytes: u64,
+    pub keep_files: usize,
+    /// Each device's port, named in its `opened` records.
+    pub kobuki_port: PathBuf,
+    pub stargazer_port: PathBuf,
+    /// Wall-clock time (ns since the Unix epoch) at the daemon clock's zero; 0 if unknown.
+    pub origin_unix_ns: u64,
+}
+
+pub struct CaptureLinks {
+    pub rx: Receiver<CaptureMsg>,
+    pub ipc: SyncSender<ToIpc>,
+    /// The [`Tap`]'s count of dropped chunks.
+    pub dropped: Arc<AtomicU64>,
+}
+
+/// The file being written.
+struct Current {
+    path: PathBuf,
+    rec: Recorder<BufWriter<File>>,
+    bytes: u64,
+}
+
+struct Writer {
+    setup: CaptureSetup,
+    current: Option<Current>,
+    /// Which ports are open (Kobuki, StarGazer), for the start of the next file.
+    open: [bool; 2],
+    /// After a write error nothing more is written (it was reported once).
+    failed: bool,
+    files: u64,
+    chunks: u64,
+}
+
+fn index(d: Device) -> usize {
+    match d {
+        Device::Kobuki => 0,
+        Device::StarGazer => 1,
+    }
+}
+
+fn on_disk(d: Device) -> format::Device {
+    match d {
+        Device::Kobuki => format::Device::Kobuki,
+        Device::StarGazer => format::Device::StarGazer,
+    }
+}
+
+impl Writer {
+    fn port(&self, d: Device) -> String {
+        let p = match d {
+            Device::Kobuki => &self.setup.kobuki_port,
+            Device::StarGazer => &self.setup.stargazer_port,
+        };
+        p.display().to_string()
+    }
+
+    /// Appends `c`, starting a file if none is open and closing it when it is full.
+    fn write(&mut self, c: &Chunk) -> Result<(), String> {
+        if self.failed {
+            return Ok(());
+        }
+        if self.current.is_none() {
+            self.start(c.t)?;
+        }
+        let Some(cur) = self.current.as_mut() else {
+            return Ok(());
+        };
+        let dev = on_disk(c.device);
+        let (result, len) = match c.kind {
+            ChunkKind::Rx => (cur.rec.rx(c.t, dev, c.bytes()), c.bytes().len()),
+            ChunkKind::Tx => (cur.rec.tx(c.t, dev, c.bytes()), c.bytes().len()),
+            ChunkKind::Opened => {
+                let port = match c.device {
+                    Device::Kobuki => &self.setup.kobuki_port,
+                    Device::StarGazer => &self.setup.stargazer_port,
+                };
+                let port = port.display().to_string();
+                (cur.rec.opened(c.t, dev, &port), port.len())
+            }
+            ChunkKind::Closed(why) => {
+                let why = why.to_string();
+                (cur.rec.closed(c.t, dev, &why), why.len())
+            }
+        };
+        result.map_err(|e| format!("cannot write the capture {}: {e}", cur.path.display()))?;
+        cur.bytes += (format::RECORD_HEADER_LEN + len) as u64;
+        let full = cur.bytes >= self.setup.max_file_bytes;
+        self.chunks += 1;
+        match c.kind {
+            ChunkKind::Opened => self.open[index(c.device)] = true,
+            ChunkKind::Closed(_) => self.open[index(c.device)] = false,
+            _ => {}
+        }
+        if full {
+            self.close()?;
+        }
+        Ok(())
+    }
+
+    /// A new file, beginning with the ports open now; the oldest beyond `keep_files` removed.
+    fn start(&mut self, t: Duration) -> Result<(), String> {
+        let dir = &self.setup.dir;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create the capture directory {}: {e}", dir.display()))?;
+        let path = dir.join(format!("{}.apcap", stamp()));
+        let file = File::options()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+            .map_err(|e| format!("cannot create the capture {}: {e}", path.display()))?;
+        let mut rec = Recorder::new(BufWriter::new(file), self.setup.origin_unix_ns)
+            .map_err(|e| format!("cannot write the capture {}: {e}", path.display()))?;
+        let mut bytes = format::HEADER_LEN as u64;
+        for d in [Device::Kobuki, Device::StarGazer] {
+            if self.open[index(d)] {
+                let port = self.port(d);
+                rec.opened(t, on_disk(d), &port)
+                    .map_err(|e| format!("cannot write the capture {}: {e}", path.display()))?;
+                bytes += (format::RECORD_HEADER_LEN + port.len()) as u64;
+            }
+        }
+        self.current = Some(Current { path, rec, bytes });
+        self.files += 1;
+        prune(dir, self.setup.keep_files);
+        Ok(())
+    }
+
+    fn flush(&mut self) -> Result<(), String> {
+        match self.current.as_mut() {
+            Some(cur) => cur
+                .rec
+                .flush()
+                .map_err(|e| format!("cannot write the capture {}: {e}", cur.path.display())),
+            None => Ok(()),
+        }
+    }
+
+    /// Flushes, fsyncs and closes the current file.
+    fn close(&mut self) -> Result<(), String> {
+        let Some(cur) = self.current.take() else {
+            return Ok(());
+        };
+        let path = cur.path;
+        let mut rec = cur.rec;
+        rec.flush()
+            .and_then(|()| rec.into_inner().into_inner().map_err(|e| e.into_error()))
+            .and_then(|f| f.sync_all())
+            .map_err(|e| format!("cannot write the capture {}: {e}", path.display()))?;
+        if let Some(dir) = path.parent()
+            && let Ok(d) = File::open(dir)
+        {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    }
+}
+
+/// The capture files in `dir`, oldest first (by their stamps: time, then sequence number).
+pub fn capture_files(dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut files: Vec<((String, u64), PathBuf)> = entries
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let stem = name.strip_suffix(".apcap")?;
+            let (time, seq) = stem.rsplit_once('-')?;
+            Some(((time.to_owned(), seq.parse().ok()?), e.path()))
+        })
+        .collect();
+    files.sort();
+    files.into_iter().map(|(_, p)| p).collect()
+}
+
+/// Removes the oldest capture files beyond `keep`.
+fn prune(dir: &Path, keep: usize) {
+    let files = capture_files(dir);
+    let extra = files.len().saturating_sub(keep);
+    for p in &files[..extra] {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+fn text(ipc: &SyncSender<ToIpc>, kind: EventKind, text: String) {
+    // The ipc thread is gone only at shutdown; the message is then lost with it.
+    let _ = ipc.send(ToIpc::Text { kind, text });
+}
+
+/// Runs the capture thread until [`CaptureMsg::Shutdown`] (or the control thread hangs up);
+/// the open file is flushed and fsync'd. A write error (a full disk) is reported once and ends
+/// the recording, never the daemon: the chunks are still taken off the channel.
+pub fn run(setup: CaptureSetup, links: CaptureLinks) {
+    let mut w = Writer {
+        setup,
+        current: None,
+        open: [false; 2],
+        failed: false,
+        files: 0,
+        chunks: 0,
+    };
+    let mut reported_drops = 0;
+    let mut flushed_at = Instant::now();
+    let fail = |w: &mut Writer, e: String| {
+        w.failed = true;
+        w.current = None;
+        text(
+            &links.ipc,
+            EventKind::Warning,
+            format!("{e}; serial capture stopped"),
+        );
+    };
+    loop {
+        match links.rx.recv_timeout(FLUSH_EVERY) {
+            Ok(CaptureMsg::Chunk(c)) => {
+                if let Err(e) = w.write(&c) {
+                    fail(&mut w, e);
+                }
+            }
+            Ok(CaptureMsg::Shutdown) | Err(RecvTimeoutError::Disconnected) => break,
+            Err(RecvTimeoutError::Timeout) => {}
+        }
+        if flushed_at.elapsed() >= FLUSH_EVERY {
+            flushed_at = Instant::now();
+            if let Err(e) = w.flush() {
+                fail(&mut w, e);
+            }
+            let dropped = links.dropped.load(Ordering::Relaxed);
+            if dropped > reported_drops {
+                text(
+                    &links.ipc,
+                    EventKind::Warning,
+                    format!(
+                        "serial capture: {} chunks dropped (the capture thread fell behind)",
+                        dropped - reported_drops
+                    ),
+                );
+                reported_drops = dropped;
+            }
+        }
+    }
+    // Whatever was still queued, then the file closed whole.
+    while let Ok(CaptureMsg::Chunk(c)) = links.rx.try_recv() {
+        if let Err(e) = w.write(&c) {
+            fail(&mut w, e);
+        }
+    }
+    if let Err(e) = w.close() {
+        fail(&mut w, e);
+    }
+    let dropped = links.dropped.load(Ordering::Relaxed);
+    text(
+        &links.ipc,
+        EventKind::Info,
+        format!(
+            "serial capture closed: {} records in {} files under {}, {dropped} chunks dropped",
+            w.chunks,
+            w.files,
+            w.setup.dir.display()
+        ),
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use apprentice_protocol::capture::{Reader, RecordKind};
+    use std::sync::mpsc::sync_channel;
+
+    struct Dir(PathBuf);
+
+    impl Dir {
+        fn new(tag: &str) -> Self {
+            let p = std::env::temp_dir()
+                .join(format!("apprentice-capture-{tag}-{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&p);
+            Self(p)
+        }
+    }
+
+    impl Drop for Dir {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    fn setup(dir: &Path, max_file_bytes: u64, keep_files: usize) -> CaptureSetup {
+        CaptureSetup {
+            dir: dir.to_path_buf(),
+            max_file_bytes,
+            keep_files,
+            kobuki_port: "/dev/kobuki".into(),
+            stargazer_port: "/dev/stargazer".into(),
+            origin_unix_ns: 7,
+        }
+    }
+
+    /// Runs the capture thread on `msgs`; returns what it told the ipc thread.
+    fn capture(setup: CaptureSetup, msgs: impl FnOnce(&Tap)) -> Vec<(EventKind, String)> {
+        let (tx, rx) = sync_channel(1 << 16);
+        let (ipc_tx, ipc_rx) = sync_channel(64);
+        let dropped = Arc::new(AtomicU64::new(0));
+        let tap = Tap::new(tx.clone(), dropped.clone());
+        let h = std::thread::spawn(move || {
+            run(
+                setup,
+                CaptureLinks {
+                    rx,
+                    ipc: ipc_tx,
+                    dropped,
+                },
+            )
+        });
+        msgs(&tap);
+        tx.send(CaptureMsg::Shutdown).unwrap();
+        h.join().unwrap();
+        ipc_rx
+            .try_iter()
+            .filter_map(|m| match m {
+                ToIpc::Text { kind, text } => Some((kind, text)),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// Every record of a file: (t, device, kind, data). Fails on any read error.
+    fn records(path: &Path) -> Vec<(Duration, format::Device, RecordKind, Vec<u8>)> {
+        let mut r = Reader::new(std::io::BufReader::new(File::open(path).unwrap())).unwrap();
+        assert_eq!(r.header().origin_unix_ns, 7);
+        let mut out = Vec::new();
+        while let Some(rec) = r.next_record().unwrap() {
+            out.push((rec.t, rec.device, rec.kind, rec.data.to_vec()));
+        }
+        out
+    }
+
+    /// The byte pattern: byte `i` of a device's stream is `(i·7 + device) mod 251`.
+    fn pattern(start: usize, len: usize, device: u8) -> Vec<u8> {
+        (start..start + len)
+            .map(|i| ((i * 7 + usize::from(device)) % 251) as u8)
+            .collect()
+    }
+
+    #[test]
+    fn files_rotate_keep_the_newest_and_each_decodes_on_its_own() {
+        let dir = Dir::new("rotate");
+        let texts = capture(setup(&dir.0, 4000, 3), |tap| {
+            tap.opened(Duration::ZERO, Device::Kobuki);
+            tap.opened(Duration::ZERO, Device::StarGazer);
+            let (mut k, mut s) = (0, 0);
+            for i in 0..200u64 {
+                let t = Duration::from_millis(10 * i);
+                // Reads of 100 bytes, writes of 300 (more than one chunk).
+                tap.rx(t, Device::Kobuki, &pattern(k, 100, 1));
+                k += 100;
+                tap.tx(t, Device::StarGazer, &pattern(s, 300, 2));
+                s += 300;
+            }
+            tap.closed(
+                Duration::from_secs(2),
+                Device::Kobuki,
+                std::io::ErrorKind::BrokenPipe,
+            );
+        });
+        assert!(
+            texts
+                .iter()
+                .any(|(_, t)| t.contains("serial capture closed")),
+            "{texts:?}"
+        );
+        assert!(
+            !texts.iter().any(|(k, _)| *k == EventKind::Warning),
+            "{texts:?}"
+        );
+        let files = capture_files(&dir.0);
+        assert_eq!(files.len(), 3, "only the newest are kept: {files:?}");
+        let mut last_t = Duration::ZERO;
+        let mut streams: [Vec<u8>; 2] = [Vec::new(), Vec::new()];
+        for (i, f) in files.iter().enumerate() {
+            let recs = records(f);
+            // Each file opens with the two ports (the first file kept is not the first written).
+            let opened: Vec<_> = recs
+                .iter()
+                .take(2)
+                .map(|r| (r.1, r.2, String::from_utf8_lossy(&r.3).into_owned()))
+                .collect();
+            assert_eq!(
+                opened,
+                [
+                    (
+                        format::Device::Kobuki,
+                        RecordKind::Opened,
+                        "/dev/kobuki".into()
+                    ),
+                    (
+                        format::Device::StarGazer,
+                        RecordKind::Opened,
+                        "/dev/stargazer".into()
+                    )
+                ],
+                "file {i}"
+            );
+            let size = std::fs::metadata(f).unwrap().len();
+            assert!(size <= 4000 + 12 + 256, "file {i}: {size} bytes");
+            for (t, d, kind, data) in &recs[2..] {
+                assert!(*t >= last_t);
+                last_t = *t;
+                match (d, kind) {
+                    (format::Device::Kobuki, RecordKind::Rx) => streams[0].extend(data),
+                    (format::Device::StarGazer, RecordKind::Tx) => streams[1].extend(data),
+                    (format::Device::Kobuki, RecordKind::Closed) => {
+                        assert_eq!(i, files.len() - 1, "the close is the last thing");
+                        assert_eq!(String::from_utf8_lossy(data), "broken pipe");
+                    }
+                    other => panic!("unexpected record {other:?}"),
+                }
+            }
+        }
+        // What is kept is the tail of what was sent, every byte in order.
+        let (k_total, s_total) = (200 * 100, 200 * 300);
+        for (i, (total, device)) in [(k_total, 1u8), (s_total, 2u8)].into_iter().enumerate() {
+            let got = &streams[i];
+            assert!(!got.is_empty() && got.len() < total, "device {device}");
+            assert_eq!(*got, pattern(total - got.len(), got.len(), device));
+        }
+    }
+
+    #[test]
+    fn a_full_channel_drops_and_counts_without_waiting() {
+        let (tx, _rx) = sync_channel(2);
+        let dropped = Arc::new(AtomicU64::new(0));
+        let tap = Tap::new(tx, dropped.clone());
+        // 10 chunks: 5 reads of 2 chunks each.
+        for _ in 0..5 {
+            tap.rx(Duration::ZERO, Device::Kobuki, &[0u8; CHUNK_BYTES + 1]);
+        }
+        assert_eq!(dropped.load(Ordering::Relaxed), 8);
+    }
+
+    #[test]
+    fn an_unwritable_directory_is_reported_once_and_the_thread_goes_on() {
+        let dir = Dir::new("unwritable");
+        std::fs::write(&dir.0, b"a file, not a directory").unwrap();
+        let texts = capture(setup(&dir.0.join("captures"), 1 << 20, 2), |tap| {
+            for i in 0..50 {
+                tap.rx(Duration::from_millis(i), Device::Kobuki, b"abc");
+            }
+        });
+        let warnings: Vec<_> = texts
+            .iter()
+            .filter(|(k, _)| *k == EventKind::Warning)
+            .collect();
+        assert_eq!(warnings.len(), 1, "{texts:?}");
+        assert!(
+            warnings[0]
+                .1
+                .contains("cannot create the capture directory")
+                && warnings[0].1.contains("serial capture stopped"),
+            "{warnings:?}"
+        );
+        let _ = std::fs::remove_file(&dir.0);
+    }
+
+    #[test]
+    fn capture_files_sort_by_time_then_sequence() {
+        let dir = Dir::new("sort");
+        std::fs::create_dir_all(&dir.0).unwrap();
+        for n in [
+            "20250101T000000Z-10.apcap",
+            "20250101T000000Z-9.apcap",
+            "20240101T000000Z-11.apcap",
+            "notes.txt",
+            "odd-x.apcap",
+        ] {
+            std::fs::write(dir.0.join(n), b"").unwrap();
+        }
+        let names: Vec<_> = capture_files(&dir.0)
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(
+            names,
+            [
+                "20240101T000000Z-11.apcap",
+                "20250101T000000Z-9.apcap",
+                "20250101T000000Z-10.apcap"
+            ]
+        );
+    }
+}
