@@ -36,9 +36,6 @@ const MAX_STEPS_LARGE: usize = 15;
 /// carried.
 const RECOMPUTE: usize = 16;
 
-/// Bisection steps of the line search (`2⁻⁴⁰` of the step).
-const SEARCH_STEPS: usize = 40;
-
 /// The rows of a fit: `g_r·α ≤ −1` with weight `w_r`, `d` coefficients.
 #[derive(Clone, Debug, Default)]
 pub struct Rows {
@@ -142,6 +139,9 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     let mut built = false;
     // Rows whose side of the hinge changes within the step, for the line search.
     let mut switching: Vec<usize> = Vec::with_capacity(m);
+    let mut breaks: Vec<(f64, usize)> = Vec::with_capacity(m);
+    // Rows whose side of the hinge changed since the normal equations were summed.
+    let mut flips: Vec<usize> = Vec::with_capacity(m);
     let mut steps = 0;
     let mut full = false;
     // Large bases (high orders, where the shaping rarely settles anyway and the LPs take
@@ -154,7 +154,6 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     while steps < max_steps {
         steps += 1;
         // The rows that miss at `α`.
-        let mut changed = 0;
         let mut on_count = 0;
         // `z = b + Gα`, carried from step to step as `z + τ·Gδ` (the line search has `Gδ`),
         // and recomputed now and then so that rounding cannot build up.
@@ -162,51 +161,37 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
             z.copy_from_slice(&rows.b);
             add_product(&cols, m, alpha.as_slice(), &mut z);
         }
+        flips.clear();
         for r in 0..m {
             let on = z[r] > 0.0;
-            changed += usize::from(on != active[r]);
+            if on != active[r] {
+                flips.push(r);
+            }
             on_count += usize::from(on);
         }
+        let changed = flips.len();
         if changed == 0 && full {
             // The last step was a full one onto the minimiser of this very active set.
             break;
         }
         // `(H + λI) β = b` is the minimiser with the active set fixed. Rebuilt from scratch
         // when more than half the rows that miss are new (then it costs no more), updated
-        // otherwise. The upper triangle is summed over contiguous slices (it vectorises).
+        // otherwise: the rows that start to miss are added, those that stop taken out.
         let rebuild = !built || 2 * changed > on_count;
         if rebuild {
             hess.fill(0.0);
             b.fill(0.0);
-        }
-        for r in 0..m {
-            let on = z[r] > 0.0;
-            let sign = if rebuild {
-                if !on {
-                    active[r] = false;
-                    continue;
-                }
-                1.0
-            } else if on == active[r] {
-                continue;
-            } else if on {
-                1.0
-            } else {
-                -1.0
-            };
-            active[r] = on;
-            let g = rows.row(r);
-            let w = sign * rows.w[r];
-            for i in 0..d {
-                let wi = w * g[i];
-                if wi == 0.0 {
-                    continue;
-                }
-                b[i] -= wi * rows.b[r];
-                let row = &mut hess[i * d + i..(i + 1) * d];
-                for (h, gj) in row.iter_mut().zip(&g[i..]) {
-                    *h += wi * gj;
-                }
+            for &r in &flips {
+                active[r] = !active[r];
+            }
+            for r in (0..m).filter(|&r| active[r]) {
+                accumulate(&mut hess, b.as_mut_slice(), rows, r, 1.0);
+            }
+        } else {
+            for &r in &flips {
+                let sign = if active[r] { -1.0 } else { 1.0 };
+                active[r] = !active[r];
+                accumulate(&mut hess, b.as_mut_slice(), rows, r, sign);
             }
         }
         built = true;
@@ -267,20 +252,7 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
                 switching.push(r);
             }
         }
-        // φ'(τ)/2 and φ''(τ)/2 (φ convex, so φ' is nondecreasing and piecewise linear,
-        // negative at 0 unless α is already the minimum).
-        let slopes = |tau: f64| -> (f64, f64) {
-            let (mut d1, mut d2) = (c1 + tau * c2, c2);
-            for &r in &switching {
-                let zr = z[r] + tau * slope[r];
-                if zr > 0.0 {
-                    d1 += rows.w[r] * zr * slope[r];
-                    d2 += rows.w[r] * slope[r] * slope[r];
-                }
-            }
-            (d1, d2)
-        };
-        let tau = line_search(slopes);
+        let tau = line_search(&z, &slope, &rows.w, &switching, (c1, c2), &mut breaks);
         // The objective before and after the step.
         let objective_at = |t: f64| -> f64 {
             let mut f = f_const + t * f_lin + t * t * f_quad;
@@ -312,40 +284,88 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     })
 }
 
-/// The root in `[0, 1]` of a nondecreasing piecewise linear `φ'` (1 if `φ'(1) ≤ 0`): Newton
-/// steps from the right end, which land on the root of the piece they start on, kept inside
-/// the bracket by bisection when a step would leave it.
-fn line_search(slopes: impl Fn(f64) -> (f64, f64)) -> f64 {
-    let (d1, d2) = slopes(1.0);
-    if d1 <= 0.0 {
-        return 1.0;
-    }
-    let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
-    let (mut tau, mut d1, mut d2) = (1.0, d1, d2);
-    for _ in 0..SEARCH_STEPS {
-        if d1 > 0.0 {
-            hi = tau;
-        } else {
-            lo = tau;
-        }
-        let step = if d2 > 0.0 { tau - d1 / d2 } else { f64::NAN };
-        let next = if step > lo && step < hi {
-            step
-        } else {
-            0.5 * (lo + hi)
-        };
-        if (next - tau).abs() <= 1e-12 || hi - lo <= 1e-12 {
-            // Converged onto the root (a Newton step on a linear piece lands on it).
-            return next;
-        }
-        tau = next;
-        (d1, d2) = slopes(tau);
-        if d1 == 0.0 {
-            return tau;
+/// The exact line search: the least `τ ∈ [0, 1]` where `φ'(τ) = 0` (1 if `φ'(1) ≤ 0`), `φ` the
+/// objective along the step. `φ'(τ)/2 = c1 + τ·c2 + Σ_r w_r (z_r + τ s_r) s_r` over the
+/// `switching` rows active at `τ` (each on one side of its breakpoint `−z_r/s_r`): convex, so
+/// `φ'` is nondecreasing and linear between breakpoints. The breakpoints are sorted and swept
+/// once, carrying the piece's slope and intercept; on the piece that holds the root both are
+/// summed afresh, so that no rounding from rows added and taken out along the sweep reaches it.
+fn line_search(
+    z: &[f64],
+    slope: &[f64],
+    w: &[f64],
+    switching: &[usize],
+    (c1, c2): (f64, f64),
+    breaks: &mut Vec<(f64, usize)>,
+) -> f64 {
+    breaks.clear();
+    breaks.extend(switching.iter().map(|&r| (-z[r] / slope[r], r)));
+    breaks.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    let term = |r: usize| (w[r] * z[r] * slope[r], w[r] * slope[r] * slope[r]);
+    // The first piece: the rows active at 0.
+    let (mut a, mut b) = (c1, c2);
+    for &r in switching {
+        if z[r] > 0.0 {
+            let (ta, tb) = term(r);
+            a += ta;
+            b += tb;
         }
     }
-    // Out of steps: the largest point known not to overshoot.
-    lo
+    let mut lo = 0.0;
+    let mut piece = None;
+    for &(t, r) in breaks.iter() {
+        let t = t.clamp(lo, 1.0);
+        if a + t * b >= 0.0 {
+            piece = Some((lo, t));
+            break;
+        }
+        // Past the breakpoint `r` leaves (it was active) or joins.
+        let (ta, tb) = term(r);
+        if z[r] > 0.0 {
+            a -= ta;
+            b -= tb;
+        } else {
+            a += ta;
+            b += tb;
+        }
+        lo = t;
+    }
+    let (lo, hi) = match piece {
+        Some(p) => p,
+        None if a + b <= 0.0 => return 1.0,
+        None => (lo, 1.0),
+    };
+    // The root's piece, summed afresh: the rows active inside it.
+    let mid = 0.5 * (lo + hi);
+    let (mut a, mut b) = (c1, c2);
+    for &r in switching {
+        if z[r] + mid * slope[r] > 0.0 {
+            let (ta, tb) = term(r);
+            a += ta;
+            b += tb;
+        }
+    }
+    if b > 0.0 { (-a / b).clamp(lo, hi) } else { lo }
+}
+
+/// Adds `sign ×` row `r`'s terms to the normal equations: `w g gᵀ` to the upper triangle of
+/// `hess` (row-major, `d × d`) and `−w b_r g` to `b`. Summed over contiguous slices, so that
+/// it vectorises.
+fn accumulate(hess: &mut [f64], b: &mut [f64], rows: &Rows, r: usize, sign: f64) {
+    let d = rows.d;
+    let g = rows.row(r);
+    let w = sign * rows.w[r];
+    for i in 0..d {
+        let wi = w * g[i];
+        if wi == 0.0 {
+            continue;
+        }
+        b[i] -= wi * rows.b[r];
+        let row = &mut hess[i * d + i..(i + 1) * d];
+        for (h, gj) in row.iter_mut().zip(&g[i..]) {
+            *h += wi * gj;
+        }
+    }
 }
 
 /// `out += G·x` for `G` (`m` rows) stored column by column.
@@ -416,6 +436,74 @@ mod tests {
         let f = fit(&rows, &[4.0, 7.0], 1e-3).unwrap();
         assert!((f.alpha[0] - 1.0 / 1.001).abs() < 1e-9, "{f:?}");
         assert!(f.alpha[1].abs() < 1e-9, "{f:?}");
+    }
+
+    /// The line search lands on the first root of `φ'` (or at 1 when `φ'` stays negative),
+    /// held against `φ'` summed directly at the answer and just before it, on random steps
+    /// with many rows switching side (some with weights 10⁴ times the others, as route rows).
+    #[test]
+    fn the_line_search_finds_the_first_root_of_the_slope() {
+        let mut rng = crate::rng::SplitMix64::new(11);
+        let mut breaks = Vec::new();
+        let mut at_one = 0;
+        for case in 0..400 {
+            let k = 1 + rng.below(60) as usize;
+            let mut z = Vec::new();
+            let mut slope = Vec::new();
+            let mut w = Vec::new();
+            for _ in 0..k {
+                // A row on one side at 0 and on the other at 1.
+                let z0 = rng.unit() * 4.0 - 2.0;
+                let z1 = if z0 > 0.0 {
+                    -rng.unit() * 2.0
+                } else {
+                    rng.unit() * 2.0 + 1e-3
+                };
+                z.push(z0);
+                slope.push(z1 - z0);
+                w.push(if rng.unit() < 0.1 {
+                    1e4
+                } else {
+                    0.1 + rng.unit()
+                });
+            }
+            let switching: Vec<usize> = (0..k).collect();
+            // φ'(0)/2 < 0: a descent direction.
+            let c2 = rng.unit() * 3.0;
+            let at0: f64 = (0..k)
+                .filter(|&r| z[r] > 0.0)
+                .map(|r| w[r] * z[r] * slope[r])
+                .sum();
+            let c1 = -at0.abs() - 1.0 - rng.unit() * 50.0 * (case % 3) as f64;
+            let dphi = |t: f64| -> f64 {
+                let mut d = c1 + t * c2;
+                for r in 0..k {
+                    let zr = z[r] + t * slope[r];
+                    if zr > 0.0 {
+                        d += w[r] * zr * slope[r];
+                    }
+                }
+                d
+            };
+            let tau = line_search(&z, &slope, &w, &switching, (c1, c2), &mut breaks);
+            assert!((0.0..=1.0).contains(&tau), "case {case}: {tau}");
+            let scale = 1.0 + c1.abs() + w.iter().sum::<f64>() * 4.0;
+            if tau == 1.0 && dphi(1.0) <= 0.0 {
+                at_one += 1;
+                continue;
+            }
+            assert!(
+                dphi(tau).abs() <= 1e-9 * scale,
+                "case {case}: φ'({tau}) = {}",
+                dphi(tau)
+            );
+            assert!(
+                dphi(tau - 1e-6) < 1e-9 * scale,
+                "case {case}: not the first root"
+            );
+        }
+        // Both outcomes were exercised.
+        assert!(at_one > 0 && at_one < 400, "{at_one}");
     }
 
     /// A random over-determined set: the fit is a minimum — no coordinate nudge lowers the
