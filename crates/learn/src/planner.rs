@@ -522,38 +522,32 @@ impl Planner {
     #[inline]
     fn best_action_and_q(&self, s: usize, cur: u8) -> (u8, f64, f64) {
         let nb = self.open[s];
-        let r = &self.rewards.moves[4 * s..4 * s + 4];
+        let (v, g) = (&self.v[..], self.gamma);
+        // Fixed-size views: one bounds check for the four rewards.
+        let r: [f64; 4] = match self.rewards.moves.get(4 * s..4 * s + 4) {
+            Some(&[a, b, c, d]) => [a, b, c, d],
+            _ => [0.0; 4],
+        };
         let mut qs = [f64::NEG_INFINITY; 4];
-        let mut max = f64::NEG_INFINITY;
         for a in 0..4 {
-            let t = nb[a];
-            if t != NONE {
-                let q = r[a] + self.gamma * self.v[t as usize];
-                qs[a] = q;
-                // (Rewards are finite — `install` makes them so — and so is every q.)
-                if q > max {
-                    max = q;
-                }
+            if let Some(&vt) = v.get(nb[a] as usize) {
+                // (`NONE` is past every index. Rewards are finite — `install` makes them
+                // so — and so is every q.)
+                qs[a] = r[a] + g * vt;
             }
         }
+        let max = qs[0].max(qs[1]).max(qs[2].max(qs[3]));
         let cur_q = if cur < 4 {
             qs[cur as usize]
         } else {
             f64::NEG_INFINITY
         };
         if max == f64::NEG_INFINITY {
-            return (
-                NO_ACTION,
-                self.rewards.stay[s] + self.gamma * self.v[s],
-                cur_q,
-            );
+            return (NO_ACTION, self.rewards.stay[s] + g * v[s], cur_q);
         }
-        for (a, q) in qs.iter().enumerate() {
-            if *q >= max - self.tol {
-                return (a as u8, *q, cur_q);
-            }
-        }
-        (NO_ACTION, max, cur_q)
+        let floor = max - self.tol;
+        let a = qs.iter().position(|q| *q >= floor).unwrap_or(0);
+        (a as u8, qs[a], cur_q)
     }
 
     /// Policy iteration on `self.pol`/`self.v` over the `active` cells (the others' values
