@@ -309,8 +309,20 @@ pub fn run(setup: CaptureSetup, links: CaptureLinks) {
     loop {
         match links.rx.recv_timeout(FLUSH_EVERY) {
             Ok(CaptureMsg::Chunk(c)) => {
+                let files = w.files;
                 if let Err(e) = w.write(&c) {
                     fail(&mut w, e);
+                } else if w.files > files {
+                    // A new file (it may already be closed, if it filled at once).
+                    text(
+                        &links.ipc,
+                        EventKind::Info,
+                        format!(
+                            "serial capture: writing file {} in {}",
+                            w.files,
+                            w.setup.dir.display()
+                        ),
+                    );
                 }
             }
             Ok(CaptureMsg::Shutdown) | Err(RecvTimeoutError::Disconnected) => break,
@@ -468,6 +480,12 @@ mod tests {
             !texts.iter().any(|(k, _)| *k == EventKind::Warning),
             "{texts:?}"
         );
+        // Each file started is announced (more were written than are kept).
+        let started = texts
+            .iter()
+            .filter(|(_, t)| t.contains("writing file"))
+            .count();
+        assert!(started > 3, "{texts:?}");
         let files = capture_files(&dir.0);
         assert_eq!(files.len(), 3, "only the newest are kept: {files:?}");
         let mut last_t = Duration::ZERO;
