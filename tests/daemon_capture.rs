@@ -149,3 +149,62 @@ fn capture_off_writes_no_capture() {
     rig.stop();
     assert!(capture_files(&state.join("captures")).is_empty());
 }
+
+/// `apprentice ctl capture on|off` against the real daemon (capture off in its configuration).
+fn ctl_capture(rig: &Rig, state: &str) -> serde_json::Value {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_apprentice"));
+    c.args(["ctl", "capture", state]);
+    if let Some(p) = &rig.ipc.prefix {
+        c.args(["--prefix", p]);
+    }
+    if let Some(r) = &rig.ipc.root {
+        c.arg("--ipc-root").arg(r);
+    }
+    let out = c.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn ctl_capture_records_from_on_to_off() {
+    let mut rig = Rig::start("capture-ctl");
+    let captures = rig.state.path().join("captures");
+    rig.run("wait 300ms");
+    assert!(capture_files(&captures).is_empty(), "off by configuration");
+
+    let j = ctl_capture(&rig, "on");
+    assert_eq!(j["request"], "capture_on");
+    assert_eq!(j["accepted"], true);
+    assert!(
+        j["message"].as_str().unwrap().contains("recording into"),
+        "{j}"
+    );
+    rig.run("wait 1s");
+    let j = ctl_capture(&rig, "off");
+    assert_eq!(j["request"], "capture_off");
+    assert!(j["message"].as_str().unwrap().contains("closed"), "{j}");
+    rig.run("wait 300ms");
+    let files = capture_files(&captures);
+    assert_eq!(files.len(), 1, "{files:?}");
+    let size = std::fs::metadata(&files[0]).unwrap().len();
+    // Off means off: the file is whole (it reads to its end) and no longer grows.
+    rig.run("wait 1s");
+    assert_eq!(std::fs::metadata(&files[0]).unwrap().len(), size);
+    let ours = streams(&files[0], Device::Kobuki);
+    // The ports were opened before the recording began: the file still names them.
+    assert_eq!(ours.opened.len(), 1, "{ours:?}");
+    // About a second of feedback at 50 Hz (each frame ~70 bytes) and its commands.
+    assert!(ours.rx.len() > 2000, "{} bytes", ours.rx.len());
+    assert!(!ours.tx.is_empty());
+
+    // On again: a second file.
+    ctl_capture(&rig, "on");
+    rig.run("wait 500ms");
+    rig.stop();
+    assert_eq!(capture_files(&captures).len(), 2);
+}

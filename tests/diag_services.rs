@@ -40,6 +40,8 @@ fn every_request_kind_round_trips_and_reaches_the_daemon_in_order() {
         (Request::Halt, "halted"),
         (Request::Reset, "mode idle"),
         (Request::LoadModel(model.clone()), "loaded"),
+        (Request::CaptureOn, "serial capture on"),
+        (Request::CaptureOff, "serial capture off"),
     ];
     let mut kinds: Vec<RequestKind> = script.iter().map(|(r, _)| r.kind()).collect();
     kinds.sort_by_key(|k| k.code());

@@ -51,6 +51,17 @@ enum Action {
     LoadModel { path: PathBuf },
     /// Ping the daemon and print its current status.
     Status,
+    /// Start or stop recording both serial links into the state directory's `captures/`.
+    Capture {
+        #[arg(value_enum)]
+        state: OnOff,
+    },
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum OnOff {
+    On,
+    Off,
 }
 
 fn parse_cell(s: &str) -> Result<Cell, String> {
@@ -82,6 +93,8 @@ fn request_of(action: &Action) -> Result<Request, String> {
         Action::Block { cell } => Request::Block(*cell),
         Action::Unblock { cell } => Request::Unblock(*cell),
         Action::Status => Request::Status,
+        Action::Capture { state: OnOff::On } => Request::CaptureOn,
+        Action::Capture { state: OnOff::Off } => Request::CaptureOff,
         Action::LoadModel { path } => {
             let absolute = std::path::absolute(path)
                 .map_err(|e| format!("model path {}: {e}", path.display()))?;

@@ -414,7 +414,8 @@ impl Default for StateConfig {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CaptureConfig {
-    /// Off by default: a robot that records all day writes ~25 MB an hour.
+    /// Whether recording is on from the start (`apprentice ctl capture on|off` switches it
+    /// later). Off by default: a robot that records all day writes ~25 MB an hour.
     pub enabled: bool,
     /// A new file is started when the current one reaches this size.
     pub max_file_mb: u64,

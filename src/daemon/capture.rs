@@ -1,4 +1,5 @@
-//! Serial captures (`[capture] enabled`): the daemon records both links itself.
+//! Serial captures: the daemon records both links itself, from the start with `[capture]
+//! enabled`, or from `apprentice ctl capture on` until `ctl capture off`.
 //!
 //! The control thread's [`Tap`] copies every byte it reads from or writes to a device, and every
 //! port opened or lost, into fixed-size [`Chunk`]s on a bounded channel: `try_send`, so nothing
@@ -7,13 +8,15 @@
 //! `apprentice_protocol::capture` (what `apprentice decode` and the replay tests read), flushed
 //! every second and fsync'd when a file is closed. A file that reaches `max_file_bytes` is
 //! closed and the next one begins with an `opened` record for each port then open, so every
-//! file decodes on its own; the oldest files beyond `keep_files` are removed.
+//! file decodes on its own; the oldest files beyond `keep_files` are removed. While recording
+//! is off the tap sends only the (rare) port events, so that a file started later knows which
+//! ports are open; switching off closes the file.
 
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError};
 use std::time::{Duration, Instant};
 
@@ -32,36 +35,44 @@ const FLUSH_EVERY: Duration = Duration::from_secs(1);
 #[derive(Debug, Clone)]
 pub struct Tap {
     tx: SyncSender<CaptureMsg>,
+    on: Arc<AtomicBool>,
     dropped: Arc<AtomicU64>,
 }
 
 impl Tap {
-    /// `dropped` counts the chunks a full channel refused (the capture thread reports it).
-    pub fn new(tx: SyncSender<CaptureMsg>, dropped: Arc<AtomicU64>) -> Self {
-        Self { tx, dropped }
+    /// `on` says whether traffic is recorded now; `dropped` counts the chunks a full channel
+    /// refused (the capture thread reports it).
+    pub fn new(tx: SyncSender<CaptureMsg>, on: Arc<AtomicBool>, dropped: Arc<AtomicU64>) -> Self {
+        Self { tx, on, dropped }
     }
 
     /// Bytes read from `device`.
     pub fn rx(&self, t: Duration, device: Device, bytes: &[u8]) {
-        self.bytes(t, device, ChunkKind::Rx, bytes);
+        if self.on.load(Ordering::Relaxed) {
+            self.bytes(t, device, ChunkKind::Rx, bytes);
+        }
     }
 
     /// Bytes written to `device`.
     pub fn tx(&self, t: Duration, device: Device, bytes: &[u8]) {
-        self.bytes(t, device, ChunkKind::Tx, bytes);
+        if self.on.load(Ordering::Relaxed) {
+            self.bytes(t, device, ChunkKind::Tx, bytes);
+        }
     }
 
     pub fn opened(&self, t: Duration, device: Device) {
-        self.send(chunk(t, device, ChunkKind::Opened, &[]));
+        let on = self.on.load(Ordering::Relaxed);
+        self.send(chunk(t, device, ChunkKind::Opened, on, &[]));
     }
 
     pub fn closed(&self, t: Duration, device: Device, why: std::io::ErrorKind) {
-        self.send(chunk(t, device, ChunkKind::Closed(why), &[]));
+        let on = self.on.load(Ordering::Relaxed);
+        self.send(chunk(t, device, ChunkKind::Closed(why), on, &[]));
     }
 
     fn bytes(&self, t: Duration, device: Device, kind: ChunkKind, bytes: &[u8]) {
         for piece in bytes.chunks(CHUNK_BYTES) {
-            self.send(chunk(t, device, kind, piece));
+            self.send(chunk(t, device, kind, true, piece));
         }
     }
 
@@ -77,7 +88,7 @@ impl Tap {
     }
 }
 
-fn chunk(t: Duration, device: Device, kind: ChunkKind, piece: &[u8]) -> Chunk {
+fn chunk(t: Duration, device: Device, kind: ChunkKind, recording: bool, piece: &[u8]) -> Chunk {
     let mut data = [0u8; CHUNK_BYTES];
     let n = piece.len().min(CHUNK_BYTES);
     data[..n].copy_from_slice(&piece[..n]);
@@ -85,6 +96,7 @@ fn chunk(t: Duration, device: Device, kind: ChunkKind, piece: &[u8]) -> Chunk {
         t,
         device,
         kind,
+        recording,
         // `n ≤ CHUNK_BYTES` < 65536.
         len: n as u16,
         data,
@@ -107,6 +119,34 @@ pub struct CaptureLinks {
     pub ipc: SyncSender<ToIpc>,
     /// The [`Tap`]'s count of dropped chunks.
     pub dropped: Arc<AtomicU64>,
+}
+
+/// The ipc thread's end: `ctl capture on|off`.
+#[derive(Debug, Clone)]
+pub struct CaptureSwitch {
+    pub on: Arc<AtomicBool>,
+    pub tx: SyncSender<CaptureMsg>,
+    pub dir: PathBuf,
+}
+
+impl CaptureSwitch {
+    /// Switches recording on or off; the answer for the person who asked.
+    pub fn set(&self, on: bool) -> String {
+        let was = self.on.swap(on, Ordering::Relaxed);
+        // The thread closes its file on a pause; it takes these from a queue that holds
+        // thousands of chunks, so a full queue means it is stuck (and says so itself).
+        let _ = self.tx.try_send(if on {
+            CaptureMsg::Resume
+        } else {
+            CaptureMsg::Pause
+        });
+        match (was, on) {
+            (false, true) => format!("serial capture on: recording into {}", self.dir.display()),
+            (true, true) => format!("serial capture already on ({})", self.dir.display()),
+            (true, false) => "serial capture off: the file is closed".into(),
+            (false, false) => "serial capture already off".into(),
+        }
+    }
 }
 
 /// The file being written.
@@ -150,9 +190,11 @@ impl Writer {
         p.display().to_string()
     }
 
-    /// Appends `c`, starting a file if none is open and closing it when it is full.
+    /// Appends `c`, starting a file if none is open and closing it when it is full. A port
+    /// event sent while recording was off only updates which ports are open.
     fn write(&mut self, c: &Chunk) -> Result<(), String> {
-        if self.failed {
+        if self.failed || !c.recording {
+            self.note_port(c);
             return Ok(());
         }
         if self.current.is_none() {
@@ -182,15 +224,19 @@ impl Writer {
         cur.bytes += (format::RECORD_HEADER_LEN + len) as u64;
         let full = cur.bytes >= self.setup.max_file_bytes;
         self.chunks += 1;
+        self.note_port(c);
+        if full {
+            self.close()?;
+        }
+        Ok(())
+    }
+
+    fn note_port(&mut self, c: &Chunk) {
         match c.kind {
             ChunkKind::Opened => self.open[index(c.device)] = true,
             ChunkKind::Closed(_) => self.open[index(c.device)] = false,
             _ => {}
         }
-        if full {
-            self.close()?;
-        }
-        Ok(())
     }
 
     /// A new file, beginning with the ports open now; the oldest beyond `keep_files` removed.
@@ -325,6 +371,12 @@ pub fn run(setup: CaptureSetup, links: CaptureLinks) {
                     );
                 }
             }
+            Ok(CaptureMsg::Pause) => {
+                if let Err(e) = w.close() {
+                    fail(&mut w, e);
+                }
+            }
+            Ok(CaptureMsg::Resume) => w.failed = false,
             Ok(CaptureMsg::Shutdown) | Err(RecvTimeoutError::Disconnected) => break,
             Err(RecvTimeoutError::Timeout) => {}
         }
@@ -404,11 +456,21 @@ mod tests {
     }
 
     /// Runs the capture thread on `msgs`; returns what it told the ipc thread.
-    fn capture(setup: CaptureSetup, msgs: impl FnOnce(&Tap)) -> Vec<(EventKind, String)> {
+    fn capture(
+        setup: CaptureSetup,
+        msgs: impl FnOnce(&Tap, &CaptureSwitch),
+    ) -> Vec<(EventKind, String)> {
         let (tx, rx) = sync_channel(1 << 16);
         let (ipc_tx, ipc_rx) = sync_channel(64);
         let dropped = Arc::new(AtomicU64::new(0));
-        let tap = Tap::new(tx.clone(), dropped.clone());
+        let on = Arc::new(AtomicBool::new(true));
+        let tap = Tap::new(tx.clone(), on.clone(), dropped.clone());
+        let on = on.clone();
+        let switch = CaptureSwitch {
+            on,
+            tx: tx.clone(),
+            dir: setup.dir.clone(),
+        };
         let h = std::thread::spawn(move || {
             run(
                 setup,
@@ -419,7 +481,7 @@ mod tests {
                 },
             )
         });
-        msgs(&tap);
+        msgs(&tap, &switch);
         tx.send(CaptureMsg::Shutdown).unwrap();
         h.join().unwrap();
         ipc_rx
@@ -452,7 +514,7 @@ mod tests {
     #[test]
     fn files_rotate_keep_the_newest_and_each_decodes_on_its_own() {
         let dir = Dir::new("rotate");
-        let texts = capture(setup(&dir.0, 4000, 3), |tap| {
+        let texts = capture(setup(&dir.0, 4000, 3), |tap, _| {
             tap.opened(Duration::ZERO, Device::Kobuki);
             tap.opened(Duration::ZERO, Device::StarGazer);
             let (mut k, mut s) = (0, 0);
@@ -543,7 +605,7 @@ mod tests {
     fn a_full_channel_drops_and_counts_without_waiting() {
         let (tx, _rx) = sync_channel(2);
         let dropped = Arc::new(AtomicU64::new(0));
-        let tap = Tap::new(tx, dropped.clone());
+        let tap = Tap::new(tx, Arc::new(AtomicBool::new(true)), dropped.clone());
         // 10 chunks: 5 reads of 2 chunks each.
         for _ in 0..5 {
             tap.rx(Duration::ZERO, Device::Kobuki, &[0u8; CHUNK_BYTES + 1]);
@@ -555,7 +617,7 @@ mod tests {
     fn an_unwritable_directory_is_reported_once_and_the_thread_goes_on() {
         let dir = Dir::new("unwritable");
         std::fs::write(&dir.0, b"a file, not a directory").unwrap();
-        let texts = capture(setup(&dir.0.join("captures"), 1 << 20, 2), |tap| {
+        let texts = capture(setup(&dir.0.join("captures"), 1 << 20, 2), |tap, _| {
             for i in 0..50 {
                 tap.rx(Duration::from_millis(i), Device::Kobuki, b"abc");
             }
@@ -573,6 +635,56 @@ mod tests {
             "{warnings:?}"
         );
         let _ = std::fs::remove_file(&dir.0);
+    }
+
+    /// Off and on again (`ctl capture`): what is sent while off is not recorded, switching
+    /// off closes the file, and the next file knows the ports that opened or closed meanwhile.
+    #[test]
+    fn switched_off_and_on_a_new_file_starts_with_the_ports_open_now() {
+        let dir = Dir::new("switch");
+        let t = Duration::from_millis;
+        let texts = capture(setup(&dir.0, 1 << 20, 8), |tap, switch| {
+            tap.opened(t(0), Device::Kobuki);
+            tap.opened(t(0), Device::StarGazer);
+            tap.rx(t(1), Device::Kobuki, b"first");
+            assert!(switch.set(false).contains("off"));
+            tap.rx(t(2), Device::Kobuki, b"unrecorded");
+            tap.closed(t(3), Device::StarGazer, std::io::ErrorKind::UnexpectedEof);
+            tap.closed(t(4), Device::Kobuki, std::io::ErrorKind::UnexpectedEof);
+            tap.opened(t(5), Device::Kobuki);
+            assert!(switch.set(true).contains("recording into"));
+            assert!(switch.set(true).contains("already on"));
+            tap.tx(t(6), Device::Kobuki, b"second");
+        });
+        assert!(
+            !texts.iter().any(|(k, _)| *k == EventKind::Warning),
+            "{texts:?}"
+        );
+        let files = capture_files(&dir.0);
+        assert_eq!(files.len(), 2, "{files:?}");
+        let summary = |f: &Path| -> Vec<(format::Device, RecordKind, String)> {
+            records(f)
+                .into_iter()
+                .map(|r| (r.1, r.2, String::from_utf8_lossy(&r.3).into_owned()))
+                .collect()
+        };
+        let (k, s) = (format::Device::Kobuki, format::Device::StarGazer);
+        assert_eq!(
+            summary(&files[0]),
+            [
+                (k, RecordKind::Opened, "/dev/kobuki".into()),
+                (s, RecordKind::Opened, "/dev/stargazer".into()),
+                (k, RecordKind::Rx, "first".into()),
+            ]
+        );
+        // The StarGazer closed while off: only the Kobuki is open in the second file.
+        assert_eq!(
+            summary(&files[1]),
+            [
+                (k, RecordKind::Opened, "/dev/kobuki".into()),
+                (k, RecordKind::Tx, "second".into()),
+            ]
+        );
     }
 
     #[test]

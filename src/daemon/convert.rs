@@ -68,7 +68,10 @@ pub fn cell_from_learn(c: LearnCell) -> Option<Cell> {
 /// thread itself, so it has none).
 pub fn command(r: &diag::Request) -> Option<Command> {
     Some(match r {
-        diag::Request::Status => return None,
+        // Answered by the ipc thread itself.
+        diag::Request::Status | diag::Request::CaptureOn | diag::Request::CaptureOff => {
+            return None;
+        }
         diag::Request::Teach => Command::Teach,
         diag::Request::Stop => Command::Stop,
         diag::Request::Auto => Command::Auto,

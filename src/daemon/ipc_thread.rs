@@ -44,6 +44,8 @@ pub struct IpcLinks {
     pub control: SyncSender<ToControl>,
     pub learner: SyncSender<LearnerMsg>,
     pub status: StatusSlot,
+    /// `ctl capture on|off`.
+    pub capture: super::capture::CaptureSwitch,
 }
 
 struct Pending {
@@ -140,6 +142,12 @@ impl Server {
 
     fn request(&mut self, incoming: IncomingRequest) {
         let request = incoming.request().clone();
+        if let Request::CaptureOn | Request::CaptureOff = request {
+            let msg = self.links.capture.set(request == Request::CaptureOn);
+            tracing::info!(kind = "serial", "{msg}");
+            let _ = incoming.respond(&Response::accepted(msg));
+            return;
+        }
         let Some(command) = convert::command(&request) else {
             // `status`: the snapshot travels with it (ctl also reads the status service).
             let s = match self.links.status.lock() {

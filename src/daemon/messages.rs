@@ -78,6 +78,8 @@ pub struct Chunk {
     pub t: Duration,
     pub device: Device,
     pub kind: ChunkKind,
+    /// Whether recording was on when it was sent (port events are sent either way).
+    pub recording: bool,
     pub len: u16,
     pub data: [u8; CHUNK_BYTES],
 }
@@ -88,13 +90,17 @@ impl Chunk {
     }
 }
 
-/// control → capture.
+/// control → capture (chunks), ipc → capture (on and off).
 // A boxed chunk would allocate on the control thread; the bounded channel's slots are
 // allocated once, at their full size.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy)]
 pub enum CaptureMsg {
     Chunk(Chunk),
+    /// Recording was switched off: close the file.
+    Pause,
+    /// Recording was switched on: after a write error, try again.
+    Resume,
     Shutdown,
 }
 

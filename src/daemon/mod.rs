@@ -12,8 +12,9 @@
 //!       (iceoryx2 endpoint)  (demos/*.csv) (model.json)  (re-plans)    (READY, WATCHDOG)
 //! ```
 //!
-//! With `[capture] enabled` the control thread also copies its serial traffic to a capture
-//! thread (`captures/*.apcap`), as it sends samples to the recorder: `try_send`, never waiting.
+//! While the serial capture is on (`[capture] enabled`, `ctl capture on|off`) the control thread
+//! also copies its serial traffic to the capture thread (`captures/*.apcap`), as it sends
+//! samples to the recorder: `try_send`, never waiting.
 //!
 //! [`Daemon::start`] builds everything from a validated [`Config`] and an injected [`Clock`]
 //! — the monotonic clock for `apprentice run`, the simulator's for `apprentice sim` and the
@@ -41,7 +42,7 @@ pub mod supervisor;
 pub mod timing;
 
 use std::fmt;
-use std::sync::atomic::AtomicU64;
+use std::sync::atomic::{AtomicBool, AtomicU64};
 use std::sync::mpsc::{SyncSender, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -186,6 +187,9 @@ impl Daemon {
         let (rec_tx, rec_rx) = sync_channel(4096);
         let (learn_tx, learn_rx) = sync_channel(8);
         let (plan_tx, plan_rx) = sync_channel(64);
+        let (cap_tx, cap_rx) = sync_channel(CAPTURE_QUEUE);
+        let capture_on = Arc::new(AtomicBool::new(c.capture.enabled));
+        let capture_dropped = Arc::new(AtomicU64::new(0));
         let status: controller::StatusSlot = Arc::new(Mutex::new(crate::diag::Status::default()));
         let health = Arc::new(Health::default());
         let ipc_stop = StopSignal::new();
@@ -206,6 +210,11 @@ impl Daemon {
             control: control_tx,
             learner: learn_tx.clone(),
             status: status.clone(),
+            capture: capture::CaptureSwitch {
+                on: capture_on.clone(),
+                tx: cap_tx.clone(),
+                dir: state.captures(),
+            },
         };
         let ipc_handle = spawn("apprentice-ipc", move || {
             ipc_thread::run(ipc_setup, ipc_links, ready_tx)
@@ -259,30 +268,25 @@ impl Daemon {
             })?,
         ));
 
-        let capture_tap = if c.capture.enabled {
-            let (cap_tx, cap_rx) = sync_channel(CAPTURE_QUEUE);
-            let dropped = Arc::new(AtomicU64::new(0));
-            let cap_setup = capture::CaptureSetup {
-                dir: state.captures(),
-                max_file_bytes: c.capture.max_file_mb.saturating_mul(1 << 20),
-                keep_files: usize::try_from(c.capture.keep_files).unwrap_or(usize::MAX),
-                kobuki_port: c.kobuki.port.clone(),
-                stargazer_port: c.stargazer.port.clone(),
-                origin_unix_ns: origin_unix_ns(opts.clock.now()),
-            };
-            let cap_links = capture::CaptureLinks {
-                rx: cap_rx,
-                ipc: ipc_tx.clone(),
-                dropped: dropped.clone(),
-            };
-            daemon.capture = Some((
-                cap_tx.clone(),
-                spawn("apprentice-cap", move || capture::run(cap_setup, cap_links))?,
-            ));
-            Some(capture::Tap::new(cap_tx, dropped))
-        } else {
-            None
+        // The capture thread always runs: `ctl capture on` may start a recording at any time.
+        let cap_setup = capture::CaptureSetup {
+            dir: state.captures(),
+            max_file_bytes: c.capture.max_file_mb.saturating_mul(1 << 20),
+            keep_files: usize::try_from(c.capture.keep_files).unwrap_or(usize::MAX),
+            kobuki_port: c.kobuki.port.clone(),
+            stargazer_port: c.stargazer.port.clone(),
+            origin_unix_ns: origin_unix_ns(opts.clock.now()),
         };
+        let cap_links = capture::CaptureLinks {
+            rx: cap_rx,
+            ipc: ipc_tx.clone(),
+            dropped: capture_dropped.clone(),
+        };
+        daemon.capture = Some((
+            cap_tx.clone(),
+            spawn("apprentice-cap", move || capture::run(cap_setup, cap_links))?,
+        ));
+        let capture_tap = capture::Tap::new(cap_tx, capture_on, capture_dropped);
 
         let learn_setup = learner::LearnerSetup {
             grid: learn_grid,
@@ -367,7 +371,7 @@ impl Daemon {
             stop: opts.stop.clone(),
             health,
             realtime: opts.realtime,
-            capture: capture_tap,
+            capture: Some(capture_tap),
         };
         daemon.control = Some(spawn("apprentice-ctl", move || {
             control_thread::run(ctl, thread_setup)

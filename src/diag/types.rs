@@ -201,6 +201,8 @@ wire_enum! {
         Block = 6 => "block",
         Unblock = 7 => "unblock",
         LoadModel = 8 => "load_model",
+        CaptureOn = 9 => "capture_on",
+        CaptureOff = 10 => "capture_off",
     }
 }
 
@@ -519,6 +521,10 @@ pub enum Request {
     Unblock(Cell),
     /// A model file on the robot, absolute path, UTF-8.
     LoadModel(String),
+    /// Start recording both serial links into `captures/` (whatever `[capture] enabled` says).
+    CaptureOn,
+    /// Stop recording them: the capture file is closed whole.
+    CaptureOff,
 }
 
 impl Request {
@@ -533,6 +539,8 @@ impl Request {
             Self::Block(_) => RequestKind::Block,
             Self::Unblock(_) => RequestKind::Unblock,
             Self::LoadModel(_) => RequestKind::LoadModel,
+            Self::CaptureOn => RequestKind::CaptureOn,
+            Self::CaptureOff => RequestKind::CaptureOff,
         }
     }
 }

@@ -29,6 +29,8 @@ pub fn validate(
         RequestKind::Block => Request::Block(cell_in_grid(payload, grid)?),
         RequestKind::Unblock => Request::Unblock(cell_in_grid(payload, grid)?),
         RequestKind::LoadModel => Request::LoadModel(model_path(payload)?),
+        RequestKind::CaptureOn => Request::CaptureOn,
+        RequestKind::CaptureOff => Request::CaptureOff,
     })
 }
 
@@ -118,6 +120,8 @@ mod tests {
             Request::Block(Cell::new(9, 7)),
             Request::Unblock(Cell::new(0, 0)),
             Request::LoadModel("/var/lib/apprentice/jörg.json".into()),
+            Request::CaptureOn,
+            Request::CaptureOff,
         ];
         for r in requests {
             let mut p = boxed_default::<ControlRequestPayload>();

@@ -231,6 +231,8 @@ fn handle(w: &mut World, request: &Request) -> Response {
     };
     match request {
         Request::Status => Response::accepted(format!("mode {mode}")),
+        Request::CaptureOn => Response::accepted("serial capture on"),
+        Request::CaptureOff => Response::accepted("serial capture off"),
         Request::Teach if matches!(mode, Mode::Idle | Mode::Ready) => to(w, Mode::Teaching),
         Request::Stop if matches!(mode, Mode::Teaching | Mode::Driving) => to(w, Mode::Ready),
         Request::Auto if mode == Mode::Ready => to(w, Mode::Driving),
