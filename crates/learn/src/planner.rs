@@ -229,6 +229,34 @@ impl Planner {
         Ok(self.rollout(s))
     }
 
+    /// Like [`Planner::replan`], but the cells to solve start from the moves of `hint` (a
+    /// policy by cell index, e.g. this block's solution under a reward close to this one)
+    /// where those are still possible. The answer is the same optimum — policy iteration ends
+    /// only at a policy greedy for its own exact values — reached in fewer sweeps when the hint
+    /// is good. A hint of the wrong length is ignored.
+    pub fn replan_hinted(
+        &mut self,
+        start: Cell,
+        blocked: &[Cell],
+        hint: &[u8],
+    ) -> Result<PlanRef<'_>, PlanError> {
+        let s = self
+            .grid
+            .index(start)
+            .ok_or(PlanError::StartOutside(start))?;
+        for &b in blocked {
+            if !self.grid.contains(b) {
+                return Err(PlanError::BlockedOutside(b));
+            }
+        }
+        if blocked.contains(&start) {
+            return Err(PlanError::StartBlocked(start));
+        }
+        let hint = (hint.len() == self.grid.len()).then_some(hint);
+        self.set_blocked_from(blocked, hint);
+        Ok(self.rollout(s))
+    }
+
     /// Like [`Planner::replan`] but copies the path into `out` (cleared first); returns whether
     /// the destination was reached. Allocates only if `out` lacks capacity.
     pub fn replan_into(
@@ -365,6 +393,11 @@ impl Planner {
     }
 
     fn set_blocked(&mut self, blocked: &[Cell]) {
+        self.set_blocked_from(blocked, None);
+    }
+
+    /// [`Planner::set_blocked`], the cells to solve starting from `hint`'s moves if given.
+    fn set_blocked_from(&mut self, blocked: &[Cell], hint: Option<&[u8]>) {
         self.clear_blocked();
         for &b in blocked {
             if let Some(i) = self.grid.index(b) {
@@ -399,8 +432,10 @@ impl Planner {
         // the others by the best available move under the unblocked values.
         for i in 0..self.active.len() {
             let s = self.active[i] as usize;
-            let keep = self.base_pol[s];
-            if keep >= 4 || self.target(s, keep as usize).is_none() {
+            let keep = hint.map_or(self.base_pol[s], |h| h[s]);
+            if keep < 4 && self.target(s, keep as usize).is_some() {
+                self.pol[s] = keep;
+            } else {
                 self.pol[s] = self.best_action(s).0;
             }
         }
@@ -869,6 +904,62 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A re-plan started from a hint — a good one, a random one, one of the wrong length —
+    /// ends at the very optimum of an unhinted one: the same path, moves and values.
+    #[test]
+    fn a_hinted_replan_answers_as_an_unhinted_one() {
+        let g = Grid::unit(9, 7).unwrap();
+        let n = g.len();
+        let goal = Cell::new(8, 6);
+        let start = Cell::new(0, 0);
+        let mut x = 3_u64;
+        let mut next = || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            x >> 33
+        };
+        let mut hinted = 0;
+        for step in 0..60u64 {
+            let table = RewardTable::from_cells(&lcg_rewards(n, step));
+            let mut p = Planner::new(g, table.clone(), 0.9, goal);
+            let mut fresh = Planner::new(g, table, 0.9, goal);
+            let blocked: Vec<Cell> = (0..1 + step % 3)
+                .filter_map(|_| g.cell(next() as usize % n))
+                .filter(|c| *c != goal && *c != start)
+                .collect();
+            // Hints: another block's solution under another reward (what the learner hands
+            // over), random moves (some impossible), and one of the wrong length.
+            let hint: Vec<u8> = match step % 3 {
+                0 => {
+                    let mut other = Planner::new(
+                        g,
+                        RewardTable::from_cells(&lcg_rewards(n, step + 99)),
+                        0.9,
+                        goal,
+                    );
+                    let c = g.cell(next() as usize % n).unwrap();
+                    let _ = other.replan(start, &[c]);
+                    other.policy().to_vec()
+                }
+                1 => (0..n).map(|_| (next() % 6) as u8).collect(),
+                _ => vec![0; n - 1],
+            };
+            let Ok(a) = p.replan_hinted(start, &blocked, &hint) else {
+                continue;
+            };
+            let a = a.path.to_vec();
+            let b = fresh.replan(start, &blocked).unwrap().path.to_vec();
+            hinted += 1;
+            assert_eq!(a, b, "step {step}, blocked {blocked:?}");
+            assert_eq!(p.policy(), fresh.policy(), "step {step}");
+            for (u, w) in p.values().iter().zip(fresh.values()) {
+                assert!((u - w).abs() <= 1e-9 * (1.0 + w.abs()), "step {step}");
+            }
+        }
+        assert!(hinted > 40, "{hinted}");
     }
 
     /// One planner re-planned again and again — blocks that overlap, touch, repeat a cell,

@@ -378,6 +378,9 @@ pub(crate) struct Learner<'p, 'a> {
     scenarios: Vec<Scenario>,
     /// Paths found to beat a virtual route: `(scenario, position of the cell, move, path)`.
     detour_paths: Vec<(usize, usize, Move, Path)>,
+    /// Each scenario's blocked policy from the last round that planned it, where the next
+    /// round's re-plan starts ([`Planner::replan_hinted`]).
+    scenario_hints: Vec<Vec<u8>>,
     /// The last order's chosen coefficients at margin 1, with that basis's degrees: where the
     /// next (containing) order starts shaping.
     carry: Option<Carry>,
@@ -441,6 +444,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             last_margin: REALISABLE,
             scenarios: scenarios(problem),
             detour_paths: Vec::new(),
+            scenario_hints: Vec::new(),
             carry: None,
             tree_cache: Default::default(),
             row_cache: Default::default(),
@@ -1183,7 +1187,13 @@ impl<'p, 'a> Learner<'p, 'a> {
             let Some(blocked) = p.grid.cell(sc.blocked) else {
                 continue;
             };
-            let Ok(plan) = self.planner.replan(p.route.start(), &[blocked]) else {
+            // The last round's solution of this scenario starts the solve: the reward moved
+            // little since, so few cells change their move (same optimum, fewer sweeps).
+            let hint = self.scenario_hints.get(i).map_or(&[][..], |h| &h[..]);
+            let Ok(plan) = self
+                .planner
+                .replan_hinted(p.route.start(), &[blocked], hint)
+            else {
                 continue;
             };
             let after = p
@@ -1229,6 +1239,11 @@ impl<'p, 'a> Learner<'p, 'a> {
             if !reached {
                 b.stuck += 1;
             }
+            if self.scenario_hints.len() <= i {
+                self.scenario_hints.resize(i + 1, Vec::new());
+            }
+            self.scenario_hints[i].clear();
+            self.scenario_hints[i].extend_from_slice(self.planner.policy());
         }
         let _ = self.planner.replan(p.route.start(), &[]);
     }
