@@ -133,8 +133,8 @@ impl CaptureSwitch {
     /// Switches recording on or off; the answer for the person who asked.
     pub fn set(&self, on: bool) -> String {
         let was = self.on.swap(on, Ordering::Relaxed);
-        // The thread closes its file on a pause; it takes these from a queue that holds
-        // thousands of chunks, so a full queue means it is stuck (and says so itself).
+        // The thread closes its file on a pause. The queue holds thousands of chunks: if it
+        // is full, the thread is far behind, and the chunks dropped meanwhile are reported.
         let _ = self.tx.try_send(if on {
             CaptureMsg::Resume
         } else {
@@ -331,7 +331,8 @@ fn text(ipc: &SyncSender<ToIpc>, kind: EventKind, text: String) {
 
 /// Runs the capture thread until [`CaptureMsg::Shutdown`] (or the control thread hangs up);
 /// the open file is flushed and fsync'd. A write error (a full disk) is reported once and ends
-/// the recording, never the daemon: the chunks are still taken off the channel.
+/// the recording until the next [`CaptureMsg::Resume`] (`ctl capture on`), never the daemon:
+/// the chunks are still taken off the channel.
 pub fn run(setup: CaptureSetup, links: CaptureLinks) {
     let mut w = Writer {
         setup,
