@@ -185,12 +185,20 @@ fn ctl_capture_records_from_on_to_off() {
         "{j}"
     );
     rig.run("wait 1s");
+    // The status shows it (what `apprentice diag` draws).
+    let c = rig.status().serial.capture;
+    assert!(c.recording && c.files == 1 && c.bytes > 2000, "{c:?}");
+    assert_eq!(c.dropped, 0);
     let j = ctl_capture(&rig, "off");
     assert_eq!(j["request"], "capture_off");
     assert!(j["message"].as_str().unwrap().contains("closed"), "{j}");
     rig.run("wait 300ms");
+    let c = rig.status().serial.capture;
+    assert!(!c.recording && c.files == 1, "{c:?}");
     let files = capture_files(&captures);
     assert_eq!(files.len(), 1, "{files:?}");
+    // The status counts every byte of the file.
+    assert_eq!(std::fs::metadata(&files[0]).unwrap().len(), c.bytes);
     let size = std::fs::metadata(&files[0]).unwrap().len();
     // Off means off: the file is whole (it reads to its end) and no longer grows.
     rig.run("wait 1s");

@@ -31,19 +31,28 @@ use crate::diag::EventKind;
 /// most this much; the file is fsync'd when it is closed).
 const FLUSH_EVERY: Duration = Duration::from_secs(1);
 
+/// What the status shows of the capture, shared by the tap (drops), the capture thread (files
+/// and bytes) and the switch (which reads them for the status).
+#[derive(Debug, Default)]
+pub struct Counters {
+    pub files: AtomicU64,
+    pub bytes: AtomicU64,
+    /// Chunks a full channel refused.
+    pub dropped: AtomicU64,
+}
+
 /// The control thread's end: copies traffic into chunks and hands them over without waiting.
 #[derive(Debug, Clone)]
 pub struct Tap {
     tx: SyncSender<CaptureMsg>,
     on: Arc<AtomicBool>,
-    dropped: Arc<AtomicU64>,
+    counters: Arc<Counters>,
 }
 
 impl Tap {
-    /// `on` says whether traffic is recorded now; `dropped` counts the chunks a full channel
-    /// refused (the capture thread reports it).
-    pub fn new(tx: SyncSender<CaptureMsg>, on: Arc<AtomicBool>, dropped: Arc<AtomicU64>) -> Self {
-        Self { tx, on, dropped }
+    /// `on` says whether traffic is recorded now.
+    pub fn new(tx: SyncSender<CaptureMsg>, on: Arc<AtomicBool>, counters: Arc<Counters>) -> Self {
+        Self { tx, on, counters }
     }
 
     /// Bytes read from `device`.
@@ -80,7 +89,7 @@ impl Tap {
         match self.tx.try_send(CaptureMsg::Chunk(c)) {
             Ok(()) => {}
             Err(TrySendError::Full(_)) => {
-                self.dropped.fetch_add(1, Ordering::Relaxed);
+                self.counters.dropped.fetch_add(1, Ordering::Relaxed);
             }
             // The capture thread has stopped (it said why); the traffic goes unrecorded.
             Err(TrySendError::Disconnected(_)) => {}
@@ -117,19 +126,30 @@ pub struct CaptureSetup {
 pub struct CaptureLinks {
     pub rx: Receiver<CaptureMsg>,
     pub ipc: SyncSender<ToIpc>,
-    /// The [`Tap`]'s count of dropped chunks.
-    pub dropped: Arc<AtomicU64>,
+    pub counters: Arc<Counters>,
 }
 
-/// The ipc thread's end: `ctl capture on|off`.
+/// The ipc thread's end: `ctl capture on|off`, and the capture's part of the status.
 #[derive(Debug, Clone)]
 pub struct CaptureSwitch {
     pub on: Arc<AtomicBool>,
     pub tx: SyncSender<CaptureMsg>,
     pub dir: PathBuf,
+    pub counters: Arc<Counters>,
 }
 
 impl CaptureSwitch {
+    /// For the status.
+    pub fn status(&self) -> crate::diag::Capture {
+        let c = &self.counters;
+        crate::diag::Capture {
+            recording: self.on.load(Ordering::Relaxed),
+            files: u32::try_from(c.files.load(Ordering::Relaxed)).unwrap_or(u32::MAX),
+            bytes: c.bytes.load(Ordering::Relaxed),
+            dropped: c.dropped.load(Ordering::Relaxed),
+        }
+    }
+
     /// Switches recording on or off; the answer for the person who asked.
     pub fn set(&self, on: bool) -> String {
         let was = self.on.swap(on, Ordering::Relaxed);
@@ -158,6 +178,7 @@ struct Current {
 
 struct Writer {
     setup: CaptureSetup,
+    counters: Arc<Counters>,
     current: Option<Current>,
     /// Which ports are open (Kobuki, StarGazer), for the start of the next file.
     open: [bool; 2],
@@ -221,7 +242,9 @@ impl Writer {
             }
         };
         result.map_err(|e| format!("cannot write the capture {}: {e}", cur.path.display()))?;
-        cur.bytes += (format::RECORD_HEADER_LEN + len) as u64;
+        let added = (format::RECORD_HEADER_LEN + len) as u64;
+        cur.bytes += added;
+        self.counters.bytes.fetch_add(added, Ordering::Relaxed);
         let full = cur.bytes >= self.setup.max_file_bytes;
         self.chunks += 1;
         self.note_port(c);
@@ -263,6 +286,8 @@ impl Writer {
         }
         self.current = Some(Current { path, rec, bytes });
         self.files += 1;
+        self.counters.files.fetch_add(1, Ordering::Relaxed);
+        self.counters.bytes.fetch_add(bytes, Ordering::Relaxed);
         prune(dir, self.setup.keep_files);
         Ok(())
     }
@@ -336,6 +361,7 @@ fn text(ipc: &SyncSender<ToIpc>, kind: EventKind, text: String) {
 pub fn run(setup: CaptureSetup, links: CaptureLinks) {
     let mut w = Writer {
         setup,
+        counters: links.counters.clone(),
         current: None,
         open: [false; 2],
         failed: false,
@@ -386,7 +412,7 @@ pub fn run(setup: CaptureSetup, links: CaptureLinks) {
             if let Err(e) = w.flush() {
                 fail(&mut w, e);
             }
-            let dropped = links.dropped.load(Ordering::Relaxed);
+            let dropped = links.counters.dropped.load(Ordering::Relaxed);
             if dropped > reported_drops {
                 text(
                     &links.ipc,
@@ -409,7 +435,7 @@ pub fn run(setup: CaptureSetup, links: CaptureLinks) {
     if let Err(e) = w.close() {
         fail(&mut w, e);
     }
-    let dropped = links.dropped.load(Ordering::Relaxed);
+    let dropped = links.counters.dropped.load(Ordering::Relaxed);
     text(
         &links.ipc,
         EventKind::Info,
@@ -463,14 +489,14 @@ mod tests {
     ) -> Vec<(EventKind, String)> {
         let (tx, rx) = sync_channel(1 << 16);
         let (ipc_tx, ipc_rx) = sync_channel(64);
-        let dropped = Arc::new(AtomicU64::new(0));
+        let counters = Arc::new(Counters::default());
         let on = Arc::new(AtomicBool::new(true));
-        let tap = Tap::new(tx.clone(), on.clone(), dropped.clone());
-        let on = on.clone();
+        let tap = Tap::new(tx.clone(), on.clone(), counters.clone());
         let switch = CaptureSwitch {
             on,
             tx: tx.clone(),
             dir: setup.dir.clone(),
+            counters: counters.clone(),
         };
         let h = std::thread::spawn(move || {
             run(
@@ -478,7 +504,7 @@ mod tests {
                 CaptureLinks {
                     rx,
                     ipc: ipc_tx,
-                    dropped,
+                    counters,
                 },
             )
         });
@@ -605,13 +631,13 @@ mod tests {
     #[test]
     fn a_full_channel_drops_and_counts_without_waiting() {
         let (tx, _rx) = sync_channel(2);
-        let dropped = Arc::new(AtomicU64::new(0));
-        let tap = Tap::new(tx, Arc::new(AtomicBool::new(true)), dropped.clone());
+        let counters = Arc::new(Counters::default());
+        let tap = Tap::new(tx, Arc::new(AtomicBool::new(true)), counters.clone());
         // 10 chunks: 5 reads of 2 chunks each.
         for _ in 0..5 {
             tap.rx(Duration::ZERO, Device::Kobuki, &[0u8; CHUNK_BYTES + 1]);
         }
-        assert_eq!(dropped.load(Ordering::Relaxed), 8);
+        assert_eq!(counters.dropped.load(Ordering::Relaxed), 8);
     }
 
     #[test]

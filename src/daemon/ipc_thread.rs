@@ -102,10 +102,12 @@ pub fn run(
         let now = setup.clock.now();
         if now >= next_status {
             next_status = now + setup.status_period;
-            let status = match s.links.status.lock() {
+            let mut status = match s.links.status.lock() {
                 Ok(g) => *g,
                 Err(p) => *p.into_inner(),
             };
+            // The capture's part comes from its own counters, not from the control thread.
+            status.serial.capture = s.links.capture.status();
             let _ = ep.publish_status(&status);
         }
         s.expire();

@@ -42,7 +42,7 @@ pub mod supervisor;
 pub mod timing;
 
 use std::fmt;
-use std::sync::atomic::{AtomicBool, AtomicU64};
+use std::sync::atomic::AtomicBool;
 use std::sync::mpsc::{SyncSender, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -189,7 +189,7 @@ impl Daemon {
         let (plan_tx, plan_rx) = sync_channel(64);
         let (cap_tx, cap_rx) = sync_channel(CAPTURE_QUEUE);
         let capture_on = Arc::new(AtomicBool::new(c.capture.enabled));
-        let capture_dropped = Arc::new(AtomicU64::new(0));
+        let capture_counters = Arc::new(capture::Counters::default());
         let status: controller::StatusSlot = Arc::new(Mutex::new(crate::diag::Status::default()));
         let health = Arc::new(Health::default());
         let ipc_stop = StopSignal::new();
@@ -214,6 +214,7 @@ impl Daemon {
                 on: capture_on.clone(),
                 tx: cap_tx.clone(),
                 dir: state.captures(),
+                counters: capture_counters.clone(),
             },
         };
         let ipc_handle = spawn("apprentice-ipc", move || {
@@ -280,13 +281,13 @@ impl Daemon {
         let cap_links = capture::CaptureLinks {
             rx: cap_rx,
             ipc: ipc_tx.clone(),
-            dropped: capture_dropped.clone(),
+            counters: capture_counters.clone(),
         };
         daemon.capture = Some((
             cap_tx.clone(),
             spawn("apprentice-cap", move || capture::run(cap_setup, cap_links))?,
         ));
-        let capture_tap = capture::Tap::new(cap_tx, capture_on, capture_dropped);
+        let capture_tap = capture::Tap::new(cap_tx, capture_on, capture_counters);
 
         let learn_setup = learner::LearnerSetup {
             grid: learn_grid,

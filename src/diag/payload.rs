@@ -10,9 +10,9 @@
 //! which would refuse a model path like `/home/jörg/route.json`.
 
 use super::types::{
-    Basis, Buttons, Cell, ErrorCode, Event, EventKind, GridSize, HaltReason, LearnProgress,
-    LearnStage, LearnState, LoopTiming, Mode, ModelSummary, Percentiles, Plan, Pose, PoseQuality,
-    Response, Serial, SerialCounters, Sides, Status, Teleop, Wheels,
+    Basis, Buttons, Capture, Cell, ErrorCode, Event, EventKind, GridSize, HaltReason,
+    LearnProgress, LearnStage, LearnState, LoopTiming, Mode, ModelSummary, Percentiles, Plan, Pose,
+    PoseQuality, Response, Serial, SerialCounters, Sides, Status, Teleop, Wheels,
 };
 use iceoryx2::prelude::{PlacementDefault, ZeroCopySend};
 use iceoryx2_bb_container::vector::{StaticVec, Vector};
@@ -293,16 +293,48 @@ fn buttons(mask: u8) -> Buttons {
     }
 }
 
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, PlacementDefault)]
+#[repr(C)]
+pub struct CapturePayload {
+    pub bytes: u64,
+    pub dropped: u64,
+    pub files: u32,
+    pub recording: u8,
+}
+
+impl From<Capture> for CapturePayload {
+    fn from(c: Capture) -> Self {
+        Self {
+            bytes: c.bytes,
+            dropped: c.dropped,
+            files: c.files,
+            recording: flag(c.recording),
+        }
+    }
+}
+
+impl From<CapturePayload> for Capture {
+    fn from(c: CapturePayload) -> Self {
+        Self {
+            recording: is_set(c.recording),
+            files: c.files,
+            bytes: c.bytes,
+            dropped: c.dropped,
+        }
+    }
+}
+
 /// `apprentice/status`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, PlacementDefault)]
 #[repr(C)]
-#[type_name("apprentice.Status.v1")]
+#[type_name("apprentice.Status.v2")]
 pub struct StatusPayload {
     pub seq: u64,
     pub uptime_ms: u64,
     pub pose: PosePayload,
     pub kobuki: SerialCountersPayload,
     pub stargazer: SerialCountersPayload,
+    pub capture: CapturePayload,
     pub period: PercentilesPayload,
     pub loop_time: PercentilesPayload,
     pub model: ModelSummaryPayload,
@@ -335,6 +367,7 @@ impl From<&Status> for StatusPayload {
             },
             kobuki: s.serial.kobuki.into(),
             stargazer: s.serial.stargazer.into(),
+            capture: s.serial.capture.into(),
             period: s.timing.period_us.into(),
             loop_time: s.timing.loop_us.into(),
             model: ModelSummaryPayload {
@@ -393,6 +426,7 @@ impl TryFrom<&StatusPayload> for Status {
             serial: Serial {
                 kobuki: p.kobuki.into(),
                 stargazer: p.stargazer.into(),
+                capture: p.capture.into(),
             },
             timing: LoopTiming {
                 period_us: p.period.into(),
@@ -733,6 +767,12 @@ mod tests {
                 stargazer: SerialCounters {
                     frames: 9,
                     ..SerialCounters::default()
+                },
+                capture: Capture {
+                    recording: true,
+                    files: 3,
+                    bytes: 1 << 33,
+                    dropped: 11,
                 },
             },
             timing: LoopTiming {

@@ -367,11 +367,23 @@ pub struct SerialCounters {
     pub reconnects: u64,
 }
 
+/// The daemon's own recording of both links (`[capture] enabled`, `ctl capture on|off`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Capture {
+    pub recording: bool,
+    /// Capture files started and bytes written since the daemon started.
+    pub files: u32,
+    pub bytes: u64,
+    /// Pieces of traffic dropped because the capture thread fell behind.
+    pub dropped: u64,
+}
+
 /// Both serial devices.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct Serial {
     pub kobuki: SerialCounters,
     pub stargazer: SerialCounters,
+    pub capture: Capture,
 }
 
 /// Percentiles of a duration, in microseconds.

@@ -89,6 +89,26 @@ fn sides(p: &Paint, name: &str, s: Sides) -> String {
     )
 }
 
+fn capture(p: &Paint, c: &crate::diag::Capture) -> String {
+    let state = if c.recording {
+        p.yellow("recording")
+    } else {
+        p.dim("off")
+    };
+    let dropped = format!("dropped {}", c.dropped);
+    format!(
+        "{:<10}{state}  {} files  {:.1} MB  {}",
+        "capture",
+        c.files,
+        c.bytes as f64 / 1e6,
+        if c.dropped > 0 {
+            p.red(&dropped)
+        } else {
+            dropped
+        },
+    )
+}
+
 fn serial(p: &Paint, name: &str, c: &SerialCounters) -> String {
     let state = if c.connected {
         p.green("connected")
@@ -200,6 +220,7 @@ pub fn render(v: &ViewState, color: bool) -> Vec<String> {
     ));
     out.push(serial(&p, "kobuki", &s.serial.kobuki));
     out.push(serial(&p, "stargazer", &s.serial.stargazer));
+    out.push(capture(&p, &s.serial.capture));
     out.push(format!(
         "{:<10}period {}",
         "loop",
@@ -322,6 +343,9 @@ mod tests {
         };
         s.serial.kobuki.frames = 4242;
         s.serial.kobuki.bad_checksum = 3;
+        s.serial.capture.recording = true;
+        s.serial.capture.files = 2;
+        s.serial.capture.bytes = 3_150_000;
         s.timing.period_us.p99 = 20_400;
         let mut v = ViewState {
             domain: "d".into(),
@@ -351,6 +375,7 @@ mod tests {
             "cliff L--",
             "frames 4242",
             "bad checksum 3",
+            "capture   recording  2 files  3.1 MB  dropped 0",
             "p99 20.40 ms",
             "rev 2: 2 cells to (4,4), 1 blocked (5,5)",
             "01:02:03",

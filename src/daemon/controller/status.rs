@@ -101,6 +101,8 @@ impl Controller {
                     malformed: sg.malformed,
                     reconnects: self.stargazer.opens.saturating_sub(1),
                 },
+                // Filled in by the ipc thread, which holds the capture's counters.
+                capture: diag::Capture::default(),
             },
             timing: LoopTiming {
                 period_us: self.period_timing.percentiles(),
