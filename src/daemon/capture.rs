@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 
 use apprentice_protocol::capture::{self as format, Recorder};
 
-use super::messages::{CHUNK_BYTES, CaptureMsg, Chunk, ChunkKind, ToIpc};
+use super::messages::{CHUNK_BYTES, CaptureMsg, Chunk, ChunkKind, ToIpc, text};
 use super::state_dir::stamp;
 use crate::control::mode::Device;
 use crate::diag::EventKind;
@@ -184,7 +184,6 @@ struct Writer {
     open: [bool; 2],
     /// After a write error nothing more is written (it was reported once).
     failed: bool,
-    files: u64,
     chunks: u64,
 }
 
@@ -203,6 +202,11 @@ fn on_disk(d: Device) -> format::Device {
 }
 
 impl Writer {
+    /// Files started so far.
+    fn files(&self) -> u64 {
+        self.counters.files.load(Ordering::Relaxed)
+    }
+
     fn port(&self, d: Device) -> String {
         let p = match d {
             Device::Kobuki => &self.setup.kobuki_port,
@@ -285,7 +289,6 @@ impl Writer {
             }
         }
         self.current = Some(Current { path, rec, bytes });
-        self.files += 1;
         self.counters.files.fetch_add(1, Ordering::Relaxed);
         self.counters.bytes.fetch_add(bytes, Ordering::Relaxed);
         prune(dir, self.setup.keep_files);
@@ -349,11 +352,6 @@ fn prune(dir: &Path, keep: usize) {
     }
 }
 
-fn text(ipc: &SyncSender<ToIpc>, kind: EventKind, text: String) {
-    // The ipc thread is gone only at shutdown; the message is then lost with it.
-    let _ = ipc.send(ToIpc::Text { kind, text });
-}
-
 /// Runs the capture thread until [`CaptureMsg::Shutdown`] (or the control thread hangs up);
 /// the open file is flushed and fsync'd. A write error (a full disk) is reported once and ends
 /// the recording until the next [`CaptureMsg::Resume`] (`ctl capture on`), never the daemon:
@@ -365,7 +363,6 @@ pub fn run(setup: CaptureSetup, links: CaptureLinks) {
         current: None,
         open: [false; 2],
         failed: false,
-        files: 0,
         chunks: 0,
     };
     let mut reported_drops = 0;
@@ -382,17 +379,17 @@ pub fn run(setup: CaptureSetup, links: CaptureLinks) {
     loop {
         match links.rx.recv_timeout(FLUSH_EVERY) {
             Ok(CaptureMsg::Chunk(c)) => {
-                let files = w.files;
+                let files = w.files();
                 if let Err(e) = w.write(&c) {
                     fail(&mut w, e);
-                } else if w.files > files {
+                } else if w.files() > files {
                     // A new file (it may already be closed, if it filled at once).
                     text(
                         &links.ipc,
                         EventKind::Info,
                         format!(
                             "serial capture: writing file {} in {}",
-                            w.files,
+                            w.files(),
                             w.setup.dir.display()
                         ),
                     );
@@ -442,7 +439,7 @@ pub fn run(setup: CaptureSetup, links: CaptureLinks) {
         format!(
             "serial capture closed: {} records in {} files under {}, {dropped} chunks dropped",
             w.chunks,
-            w.files,
+            w.files(),
             w.setup.dir.display()
         ),
     );

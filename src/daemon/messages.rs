@@ -3,6 +3,7 @@
 //! no allocation, no blocking. The other threads may send owned data (text, plans).
 
 use std::path::PathBuf;
+use std::sync::mpsc::SyncSender;
 use std::time::Duration;
 
 use crate::control::mode::{
@@ -10,6 +11,13 @@ use crate::control::mode::{
 };
 use crate::control::{Cell, mode::Sound};
 use crate::diag;
+
+/// Sends a line of text for the log and the events, from a thread other than the control
+/// thread (it waits while the ipc thread's queue is full). The ipc thread is gone only at
+/// shutdown; the line is then lost with it.
+pub fn text(ipc: &SyncSender<ToIpc>, kind: diag::EventKind, text: String) {
+    let _ = ipc.send(ToIpc::Text { kind, text });
+}
 
 /// ipc → control.
 #[derive(Debug, Clone, Copy, PartialEq)]

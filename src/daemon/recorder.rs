@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender};
 use std::time::{Duration, Instant};
 
-use super::messages::{LearnerMsg, RecorderMsg, Sample, ToIpc, WorkerReply};
+use super::messages::{LearnerMsg, RecorderMsg, Sample, ToIpc, WorkerReply, text};
 use super::state_dir::stamp;
 use crate::control::mode::LearnFailure;
 use crate::diag::EventKind;
@@ -106,11 +106,6 @@ impl Recording {
         }
         Ok((self.done, self.rows))
     }
-}
-
-fn text(ipc: &SyncSender<ToIpc>, kind: EventKind, text: String) {
-    // The ipc thread is gone only at shutdown; the log line is then lost with it.
-    let _ = ipc.send(ToIpc::Text { kind, text });
 }
 
 /// Runs the recorder until [`RecorderMsg::Shutdown`] (or the control thread hangs up); an open
