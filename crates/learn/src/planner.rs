@@ -213,18 +213,7 @@ impl Planner {
     /// Plans from `start` with the given cells blocked (moves into them are voided), starting
     /// from the unblocked optimum. Allocates nothing.
     pub fn replan(&mut self, start: Cell, blocked: &[Cell]) -> Result<PlanRef<'_>, PlanError> {
-        let s = self
-            .grid
-            .index(start)
-            .ok_or(PlanError::StartOutside(start))?;
-        for &b in blocked {
-            if !self.grid.contains(b) {
-                return Err(PlanError::BlockedOutside(b));
-            }
-        }
-        if blocked.contains(&start) {
-            return Err(PlanError::StartBlocked(start));
-        }
+        let s = self.start_index(start, blocked)?;
         self.set_blocked(blocked);
         Ok(self.rollout(s))
     }
@@ -240,21 +229,25 @@ impl Planner {
         blocked: &[Cell],
         hint: &[u8],
     ) -> Result<PlanRef<'_>, PlanError> {
+        let s = self.start_index(start, blocked)?;
+        let hint = (hint.len() == self.grid.len()).then_some(hint);
+        self.set_blocked_from(blocked, hint);
+        Ok(self.rollout(s))
+    }
+
+    /// The start's cell index, if the start and the blocked cells are a plan's inputs.
+    fn start_index(&self, start: Cell, blocked: &[Cell]) -> Result<usize, PlanError> {
         let s = self
             .grid
             .index(start)
             .ok_or(PlanError::StartOutside(start))?;
-        for &b in blocked {
-            if !self.grid.contains(b) {
-                return Err(PlanError::BlockedOutside(b));
-            }
+        if let Some(&b) = blocked.iter().find(|b| !self.grid.contains(**b)) {
+            return Err(PlanError::BlockedOutside(b));
         }
         if blocked.contains(&start) {
             return Err(PlanError::StartBlocked(start));
         }
-        let hint = (hint.len() == self.grid.len()).then_some(hint);
-        self.set_blocked_from(blocked, hint);
-        Ok(self.rollout(s))
+        Ok(s)
     }
 
     /// Like [`Planner::replan`] but copies the path into `out` (cleared first); returns whether
