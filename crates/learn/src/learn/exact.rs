@@ -433,6 +433,7 @@ impl<'p, 'a> Learner<'p, 'a> {
         let n = problem.grid.len();
         let table = RewardTable::from_cells(&vec![0.0; n]);
         let planner = Planner::new(*problem.grid, table, problem.gamma, problem.route.goal());
+        let scenarios = scenarios(problem);
         Learner {
             problem,
             planner,
@@ -442,9 +443,9 @@ impl<'p, 'a> Learner<'p, 'a> {
             route_paths: Vec::new(),
             soft_paths: HashMap::new(),
             last_margin: REALISABLE,
-            scenarios: scenarios(problem),
+            scenario_hints: vec![Vec::new(); scenarios.len()],
+            scenarios,
             detour_paths: Vec::new(),
-            scenario_hints: Vec::new(),
             carry: None,
             tree_cache: Default::default(),
             row_cache: Default::default(),
@@ -1189,10 +1190,9 @@ impl<'p, 'a> Learner<'p, 'a> {
             };
             // The last round's solution of this scenario starts the solve: the reward moved
             // little since, so few cells change their move (same optimum, fewer sweeps).
-            let hint = self.scenario_hints.get(i).map_or(&[][..], |h| &h[..]);
-            let Ok(plan) = self
-                .planner
-                .replan_hinted(p.route.start(), &[blocked], hint)
+            let Ok(plan) =
+                self.planner
+                    .replan_hinted(p.route.start(), &[blocked], &self.scenario_hints[i])
             else {
                 continue;
             };
@@ -1238,9 +1238,6 @@ impl<'p, 'a> Learner<'p, 'a> {
             }
             if !reached {
                 b.stuck += 1;
-            }
-            if self.scenario_hints.len() <= i {
-                self.scenario_hints.resize(i + 1, Vec::new());
             }
             self.scenario_hints[i].clear();
             self.scenario_hints[i].extend_from_slice(self.planner.policy());
