@@ -1,6 +1,7 @@
 //! Times the default learner on a fixed set of routes (L routes, staircases, seeded random
 //! routes) and prints the quality of each: `learn_set`, or `ONLY=L30 learn_set` for one,
-//! `ORDER=4 learn_set` at a fixed order.
+//! `ORDER=4 learn_set` at a fixed order; `COEFFS=1` also prints the coefficients (to compare
+//! two versions).
 use apprentice_learn::grid::Grid;
 use apprentice_learn::learn::{LearnOptions, OrderChoice, learn};
 use apprentice_learn::rng::SplitMix64;
@@ -55,6 +56,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             q.off_route,
             q.join_excess_max
         );
+        if std::env::var_os("COEFFS").is_some() {
+            let c: Vec<String> = l
+                .summary
+                .coefficients
+                .iter()
+                .map(|v| format!("{v:.6e}"))
+                .collect();
+            println!("  {}", c.join(" "));
+        }
     }
     println!("TOTAL {total:.1} ms, behaving {behaving}");
     Ok(())

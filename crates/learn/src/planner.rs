@@ -641,80 +641,70 @@ impl Planner {
     /// cells (the others' values are taken as they are).
     fn evaluate(&mut self) {
         let g = self.gamma;
+        // The fields apart, as plain slices: the loops below then keep them in registers
+        // instead of reloading them through `self` after every store.
+        let Planner {
+            state,
+            active,
+            stack,
+            pol,
+            nbr,
+            rewards,
+            v,
+            ..
+        } = self;
+        let step = StepOf {
+            pol,
+            nbr,
+            moves: &rewards.moves,
+            stay: &rewards.stay,
+        };
         // 0 to evaluate, 1 on the current walk, 2 known.
-        self.state.fill(2);
-        for &s in &self.active {
-            self.state[s as usize] = 0;
+        state.fill(2);
+        for &s in active.iter() {
+            state[s as usize] = 0;
         }
-        for i in 0..self.active.len() {
-            let s0 = self.active[i] as usize;
-            if self.state[s0] != 0 {
+        for &s0 in active.iter() {
+            let s0 = s0 as usize;
+            if state[s0] != 0 {
                 continue;
             }
-            self.stack.clear();
+            stack.clear();
             let mut u = s0;
-            while self.state[u] == 0 {
-                self.state[u] = 1;
-                self.stack.push(u as u32);
-                u = self.succ(u);
+            while state[u] == 0 {
+                state[u] = 1;
+                stack.push(u as u32);
+                u = step.of(u).1;
             }
-            if self.state[u] == 1 {
+            if state[u] == 1 {
                 // `u` closes a cycle: it is on the stack. Its value in closed form, then the
                 // rest of the cycle backwards.
-                let p = self
-                    .stack
-                    .iter()
-                    .rposition(|&w| w as usize == u)
-                    .unwrap_or(0);
-                let len = self.stack.len() - p;
+                let p = stack.iter().rposition(|&w| w as usize == u).unwrap_or(0);
+                let len = stack.len() - p;
                 let mut sum = 0.0;
                 let mut disc = 1.0;
                 for i in 0..len {
-                    let w = self.stack[p + i] as usize;
-                    sum += disc * self.reward_of(w);
+                    let w = stack[p + i] as usize;
+                    sum += disc * step.of(w).0;
                     disc *= g;
                 }
-                self.v[u] = sum / (1.0 - disc);
+                v[u] = sum / (1.0 - disc);
                 for i in (1..len).rev() {
-                    let w = self.stack[p + i] as usize;
-                    let (r, next) = self.step_of(w);
-                    self.v[w] = r + g * self.v[next];
-                    self.state[w] = 2;
+                    let w = stack[p + i] as usize;
+                    let (r, next) = step.of(w);
+                    v[w] = r + g * v[next];
+                    state[w] = 2;
                 }
-                self.state[u] = 2;
-                self.stack.truncate(p);
+                state[u] = 2;
+                stack.truncate(p);
             }
-            while let Some(w) = self.stack.pop() {
+            while let Some(w) = stack.pop() {
                 let w = w as usize;
-                let (r, next) = self.step_of(w);
-                self.v[w] = r + g * self.v[next];
-                self.state[w] = 2;
+                let (r, next) = step.of(w);
+                v[w] = r + g * v[next];
+                state[w] = 2;
             }
         }
-    }
-
-    #[inline]
-    fn succ(&self, s: usize) -> usize {
-        self.step_of(s).1
-    }
-
-    /// The reward of the current move at `s` and the cell it leads to (staying where the
-    /// move is not possible): one load of the move for both.
-    #[inline]
-    fn step_of(&self, s: usize) -> (f64, usize) {
-        let a = self.pol[s];
-        if a < 4 {
-            let t = self.nbr[s][a as usize];
-            if t != NONE {
-                return (self.rewards.moves[4 * s + a as usize], t as usize);
-            }
-        }
-        (self.rewards.stay[s], s)
-    }
-
-    #[inline]
-    fn reward_of(&self, s: usize) -> f64 {
-        self.step_of(s).0
     }
 
     /// Follows the current policy from cell index `s`.
@@ -749,6 +739,29 @@ impl Planner {
             path: &self.path,
             reached_goal: reached,
         }
+    }
+}
+
+/// The current move's reward and the cell it leads to (staying where the move is not
+/// possible; one load of the move for both), read from borrowed fields of a planner.
+struct StepOf<'a> {
+    pol: &'a [u8],
+    nbr: &'a [[u32; 4]],
+    moves: &'a [f64],
+    stay: &'a [f64],
+}
+
+impl StepOf<'_> {
+    #[inline]
+    fn of(&self, s: usize) -> (f64, usize) {
+        let a = self.pol[s];
+        if a < 4 {
+            let t = self.nbr[s][a as usize];
+            if t != NONE {
+                return (self.moves[4 * s + a as usize], t as usize);
+            }
+        }
+        (self.stay[s], s)
     }
 }
 

@@ -287,9 +287,11 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
 /// The exact line search: the least `τ ∈ [0, 1]` where `φ'(τ) = 0` (1 if `φ'(1) ≤ 0`), `φ` the
 /// objective along the step. `φ'(τ)/2 = c1 + τ·c2 + Σ_r w_r (z_r + τ s_r) s_r` over the
 /// `switching` rows active at `τ` (each on one side of its breakpoint `−z_r/s_r`): convex, so
-/// `φ'` is nondecreasing and linear between breakpoints. The breakpoints are sorted and swept
-/// once, carrying the piece's slope and intercept; on the piece that holds the root both are
-/// summed afresh, so that no rounding from rows added and taken out along the sweep reaches it.
+/// `φ'` is nondecreasing and linear between breakpoints. A full step is decided by `φ'(1)`
+/// alone. Otherwise the breakpoints are taken in increasing order from a heap (the root
+/// usually lies among the first few, so they are not all sorted), carrying the piece's slope
+/// and intercept; on the piece that holds the root both are summed afresh, so that no
+/// rounding from rows added and taken out along the sweep reaches it.
 fn line_search(
     z: &[f64],
     slope: &[f64],
@@ -298,25 +300,34 @@ fn line_search(
     (c1, c2): (f64, f64),
     breaks: &mut Vec<(f64, usize)>,
 ) -> f64 {
-    breaks.clear();
-    breaks.extend(switching.iter().map(|&r| (-z[r] / slope[r], r)));
-    breaks.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
     let term = |r: usize| (w[r] * z[r] * slope[r], w[r] * slope[r] * slope[r]);
-    // The first piece: the rows active at 0.
+    // The pieces at 0 and at 1: the rows active at either end.
     let (mut a, mut b) = (c1, c2);
+    let (mut a1, mut b1) = (c1, c2);
     for &r in switching {
+        let (ta, tb) = term(r);
         if z[r] > 0.0 {
-            let (ta, tb) = term(r);
             a += ta;
             b += tb;
+        } else {
+            a1 += ta;
+            b1 += tb;
         }
     }
+    if a1 + b1 <= 0.0 {
+        return 1.0;
+    }
+    breaks.clear();
+    breaks.extend(switching.iter().map(|&r| (-z[r] / slope[r], r)));
+    for i in (0..breaks.len() / 2).rev() {
+        sift_down(breaks, i);
+    }
     let mut lo = 0.0;
-    let mut piece = None;
-    for &(t, r) in breaks.iter() {
+    let mut hi = 1.0;
+    while let Some(&(t, r)) = breaks.first() {
         let t = t.clamp(lo, 1.0);
         if a + t * b >= 0.0 {
-            piece = Some((lo, t));
+            hi = t;
             break;
         }
         // Past the breakpoint `r` leaves (it was active) or joins.
@@ -329,12 +340,11 @@ fn line_search(
             b += tb;
         }
         lo = t;
+        let last = breaks.len() - 1;
+        breaks.swap(0, last);
+        breaks.pop();
+        sift_down(breaks, 0);
     }
-    let (lo, hi) = match piece {
-        Some(p) => p,
-        None if a + b <= 0.0 => return 1.0,
-        None => (lo, 1.0),
-    };
     // The root's piece, summed afresh: the rows active inside it.
     let mid = 0.5 * (lo + hi);
     let (mut a, mut b) = (c1, c2);
@@ -346,6 +356,27 @@ fn line_search(
         }
     }
     if b > 0.0 { (-a / b).clamp(lo, hi) } else { lo }
+}
+
+/// Restores the min-heap order (by breakpoint) of `h` below position `i`.
+fn sift_down(h: &mut [(f64, usize)], mut i: usize) {
+    loop {
+        let l = 2 * i + 1;
+        if l >= h.len() {
+            return;
+        }
+        let c = if l + 1 < h.len() && h[l + 1].0 < h[l].0 {
+            l + 1
+        } else {
+            l
+        };
+        if h[c].0 < h[i].0 {
+            h.swap(c, i);
+            i = c;
+        } else {
+            return;
+        }
+    }
 }
 
 /// Adds `sign ×` row `r`'s terms to the normal equations: `w g gᵀ` to the upper triangle of
