@@ -3,7 +3,8 @@
 //!
 //! The control thread's [`Tap`] copies every byte it reads from or writes to a device, and every
 //! port opened or lost, into fixed-size [`Chunk`]s on a bounded channel: `try_send`, so nothing
-//! is allocated and nothing waits; when the channel is full the chunk is dropped and counted.
+//! is allocated and nothing waits; when the channel is full the chunk is dropped and counted
+//! (a port event among the dropped is written back from what follows it: see `Writer::write`).
 //! The capture thread appends the chunks to `captures/<stamp>.apcap` in the capture format of
 //! `apprentice_protocol::capture` (what `apprentice decode` and the replay tests read), flushed
 //! every second and fsync'd when a file is closed. A file that reaches `max_file_bytes` is
@@ -176,6 +177,17 @@ struct Current {
     bytes: u64,
 }
 
+/// One record to write.
+enum Entry<'a> {
+    Rx(&'a [u8]),
+    Tx(&'a [u8]),
+    Opened,
+    Closed(String),
+}
+
+/// The reason written for a closing inferred from a later opening (see [`Writer::write`]).
+const LOST_CLOSE: &str = "closed (the event was dropped from a full capture queue)";
+
 struct Writer {
     setup: CaptureSetup,
     counters: Arc<Counters>,
@@ -185,6 +197,8 @@ struct Writer {
     /// After a write error nothing more is written (it was reported once).
     failed: bool,
     chunks: u64,
+    /// Port events written back from what came after them (see [`Writer::write`]).
+    inferred: u64,
 }
 
 fn index(d: Device) -> usize {
@@ -217,33 +231,62 @@ impl Writer {
 
     /// Appends `c`, starting a file if none is open and closing it when it is full. A port
     /// event sent while recording was off only updates which ports are open.
+    ///
+    /// A port event lost to a full channel (dropped like any chunk) shows in what comes after
+    /// it, and is written back before that, at its time: bytes of a port thought closed mean
+    /// it was opened; an opening of a port thought open means it was lost in between. So the
+    /// records of every file stay consistent (each port's bytes after its `opened`, the
+    /// decoders reset at a reconnection), whatever was dropped.
     fn write(&mut self, c: &Chunk) -> Result<(), String> {
-        if self.failed || !c.recording {
-            self.note_port(c);
+        let lost = match (c.kind, self.open[index(c.device)]) {
+            (ChunkKind::Rx | ChunkKind::Tx, false) => Some(Entry::Opened),
+            (ChunkKind::Opened, true) => Some(Entry::Closed(LOST_CLOSE.into())),
+            _ => None,
+        };
+        if let Some(entry) = lost {
+            self.inferred += 1;
+            self.append(c.t, c.device, c.recording, entry)?;
+        }
+        let entry = match c.kind {
+            ChunkKind::Rx => Entry::Rx(c.bytes()),
+            ChunkKind::Tx => Entry::Tx(c.bytes()),
+            ChunkKind::Opened => Entry::Opened,
+            ChunkKind::Closed(why) => Entry::Closed(why.to_string()),
+        };
+        self.append(c.t, c.device, c.recording, entry)
+    }
+
+    /// Appends one record (see [`Writer::write`]).
+    fn append(
+        &mut self,
+        t: Duration,
+        device: Device,
+        recording: bool,
+        entry: Entry,
+    ) -> Result<(), String> {
+        if self.failed || !recording {
+            self.note_port(device, &entry);
             return Ok(());
         }
         if self.current.is_none() {
-            self.start(c.t)?;
+            self.start(t)?;
         }
         let Some(cur) = self.current.as_mut() else {
             return Ok(());
         };
-        let dev = on_disk(c.device);
-        let (result, len) = match c.kind {
-            ChunkKind::Rx => (cur.rec.rx(c.t, dev, c.bytes()), c.bytes().len()),
-            ChunkKind::Tx => (cur.rec.tx(c.t, dev, c.bytes()), c.bytes().len()),
-            ChunkKind::Opened => {
-                let port = match c.device {
+        let dev = on_disk(device);
+        let (result, len) = match &entry {
+            Entry::Rx(bytes) => (cur.rec.rx(t, dev, bytes), bytes.len()),
+            Entry::Tx(bytes) => (cur.rec.tx(t, dev, bytes), bytes.len()),
+            Entry::Opened => {
+                let port = match device {
                     Device::Kobuki => &self.setup.kobuki_port,
                     Device::StarGazer => &self.setup.stargazer_port,
                 };
                 let port = port.display().to_string();
-                (cur.rec.opened(c.t, dev, &port), port.len())
+                (cur.rec.opened(t, dev, &port), port.len())
             }
-            ChunkKind::Closed(why) => {
-                let why = why.to_string();
-                (cur.rec.closed(c.t, dev, &why), why.len())
-            }
+            Entry::Closed(why) => (cur.rec.closed(t, dev, why), why.len()),
         };
         result.map_err(|e| format!("cannot write the capture {}: {e}", cur.path.display()))?;
         let added = (format::RECORD_HEADER_LEN + len) as u64;
@@ -251,18 +294,18 @@ impl Writer {
         self.counters.bytes.fetch_add(added, Ordering::Relaxed);
         let full = cur.bytes >= self.setup.max_file_bytes;
         self.chunks += 1;
-        self.note_port(c);
+        self.note_port(device, &entry);
         if full {
             self.close()?;
         }
         Ok(())
     }
 
-    fn note_port(&mut self, c: &Chunk) {
-        match c.kind {
-            ChunkKind::Opened => self.open[index(c.device)] = true,
-            ChunkKind::Closed(_) => self.open[index(c.device)] = false,
-            _ => {}
+    fn note_port(&mut self, device: Device, entry: &Entry) {
+        match entry {
+            Entry::Opened => self.open[index(device)] = true,
+            Entry::Closed(_) => self.open[index(device)] = false,
+            Entry::Rx(_) | Entry::Tx(_) => {}
         }
     }
 
@@ -364,6 +407,7 @@ pub fn run(setup: CaptureSetup, links: CaptureLinks) {
         open: [false; 2],
         failed: false,
         chunks: 0,
+        inferred: 0,
     };
     let mut reported_drops = 0;
     let mut flushed_at = Instant::now();
@@ -437,10 +481,12 @@ pub fn run(setup: CaptureSetup, links: CaptureLinks) {
         &links.ipc,
         EventKind::Info,
         format!(
-            "serial capture closed: {} records in {} files under {}, {dropped} chunks dropped",
+            "serial capture closed: {} records in {} files under {}, {dropped} chunks dropped \
+             ({} port events written back from what followed them)",
             w.chunks,
             w.files(),
-            w.setup.dir.display()
+            w.setup.dir.display(),
+            w.inferred
         ),
     );
 }
@@ -708,6 +754,53 @@ mod tests {
                 (k, RecordKind::Opened, "/dev/kobuki".into()),
                 (k, RecordKind::Tx, "second".into()),
             ]
+        );
+    }
+
+    /// Port events lost to a full channel are written back from what follows them: bytes of
+    /// a port whose opening was lost come after an `opened` at their time; a reconnection
+    /// whose closing was lost gets its `closed` first. The file decodes with every port's
+    /// bytes after its opening.
+    #[test]
+    fn lost_port_events_are_written_back_from_what_follows_them() {
+        let dir = Dir::new("lost");
+        let t = Duration::from_millis;
+        let texts = capture(setup(&dir.0, 1 << 20, 8), |tap, _| {
+            // The Kobuki's opening was dropped: its bytes come first.
+            tap.rx(t(1), Device::Kobuki, b"abc");
+            tap.opened(t(2), Device::StarGazer);
+            tap.rx(t(3), Device::StarGazer, b"~^I~");
+            // The StarGazer was lost and reopened; its closing was dropped.
+            tap.opened(t(4), Device::StarGazer);
+            tap.tx(t(5), Device::Kobuki, b"def");
+        });
+        let files = capture_files(&dir.0);
+        assert_eq!(files.len(), 1, "{files:?}");
+        let (k, s) = (format::Device::Kobuki, format::Device::StarGazer);
+        let got: Vec<(u128, format::Device, RecordKind, String)> = records(&files[0])
+            .into_iter()
+            .map(|r| {
+                let text = String::from_utf8_lossy(&r.3).into_owned();
+                (r.0.as_millis(), r.1, r.2, text)
+            })
+            .collect();
+        assert_eq!(
+            got,
+            [
+                (1, k, RecordKind::Opened, "/dev/kobuki".into()),
+                (1, k, RecordKind::Rx, "abc".into()),
+                (2, s, RecordKind::Opened, "/dev/stargazer".into()),
+                (3, s, RecordKind::Rx, "~^I~".into()),
+                (4, s, RecordKind::Closed, LOST_CLOSE.into()),
+                (4, s, RecordKind::Opened, "/dev/stargazer".into()),
+                (5, k, RecordKind::Tx, "def".into()),
+            ]
+        );
+        assert!(
+            texts
+                .iter()
+                .any(|(_, m)| m.contains("(2 port events written back")),
+            "{texts:?}"
         );
     }
 
