@@ -197,7 +197,7 @@ struct Writer {
     /// After a write error nothing more is written (it was reported once).
     failed: bool,
     chunks: u64,
-    /// Port events written back from what came after them (see [`Writer::write`]).
+    /// Port events inferred from what came after them (see [`Writer::write`]).
     inferred: u64,
 }
 
@@ -233,8 +233,9 @@ impl Writer {
     /// event sent while recording was off only updates which ports are open.
     ///
     /// A port event lost to a full channel (dropped like any chunk) shows in what comes after
-    /// it, and is written back before that, at its time: bytes of a port thought closed mean
-    /// it was opened; an opening of a port thought open means it was lost in between. So the
+    /// it, and is written back just before that, with that time (its own is lost): bytes
+    /// of a port thought closed mean it was opened; an opening of a port thought open means it
+    /// was lost in between. So the
     /// records of every file stay consistent (each port's bytes after its `opened`, the
     /// decoders reset at a reconnection), whatever was dropped.
     fn write(&mut self, c: &Chunk) -> Result<(), String> {
@@ -482,7 +483,7 @@ pub fn run(setup: CaptureSetup, links: CaptureLinks) {
         EventKind::Info,
         format!(
             "serial capture closed: {} records in {} files under {}, {dropped} chunks dropped \
-             ({} port events written back from what followed them)",
+             ({} port events inferred from what followed them)",
             w.chunks,
             w.files(),
             w.setup.dir.display(),
@@ -799,7 +800,7 @@ mod tests {
         assert!(
             texts
                 .iter()
-                .any(|(_, m)| m.contains("(2 port events written back")),
+                .any(|(_, m)| m.contains("(2 port events inferred")),
             "{texts:?}"
         );
     }
