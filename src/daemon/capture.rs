@@ -233,11 +233,10 @@ impl Writer {
     /// event sent while recording was off only updates which ports are open.
     ///
     /// A port event lost to a full channel (dropped like any chunk) shows in what comes after
-    /// it, and is written back just before that, with that time (its own is lost): bytes
-    /// of a port thought closed mean it was opened; an opening of a port thought open means it
-    /// was lost in between. So the
-    /// records of every file stay consistent (each port's bytes after its `opened`, the
-    /// decoders reset at a reconnection), whatever was dropped.
+    /// it, and is written back just before that, with that time (its own is lost): bytes of a
+    /// port thought closed mean it was opened; an opening of a port thought open means it was
+    /// lost in between. So the records of every file stay consistent (each port's bytes after
+    /// its `opened`, the decoders reset at a reconnection), whatever was dropped.
     fn write(&mut self, c: &Chunk) -> Result<(), String> {
         let lost = match (c.kind, self.open[index(c.device)]) {
             (ChunkKind::Rx | ChunkKind::Tx, false) => Some(Entry::Opened),
