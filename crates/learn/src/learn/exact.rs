@@ -113,6 +113,13 @@ const MAX_SCENARIOS: usize = 24;
 /// counts as joining quickly.
 const HOPELESS_EXCESS: u32 = 3 * super::quality::JOIN_SLACK;
 
+/// Worst join excess of the realisability reward beyond which the lowest order that
+/// reproduces is not shaped when a higher one may still be tried: twice the hopeless excess.
+/// Shaping at most halves it (the L routes of `examples/learn_set.rs` at order 2: 15 → 9,
+/// 35 → 19, 55 → 29 at 10×10, 20×20, 30×30), so such an order ends hopeless after its first
+/// round anyway; every other route of the set starts at 5 or less.
+const UNSHAPED_EXCESS: u32 = 2 * HOPELESS_EXCESS;
+
 /// Extra weight on the shaping rows of a cell that never reaches the destination.
 const IMPROPER_WEIGHT: f64 = 10.0;
 
@@ -579,7 +586,16 @@ impl<'p, 'a> Learner<'p, 'a> {
         } else {
             MAX_SHAPE_SOLVES
         };
-        while shape_rounds < SHAPE_ROUNDS
+        // The lowest order whose realisability reward joins far too late is left as it is
+        // when a higher order may be tried (see `UNSHAPED_EXCESS`): the next order starts
+        // from that reward, with the paths found so far.
+        let unshaped = more
+            && !known
+            && best
+                .as_ref()
+                .is_some_and(|b| b.1.improper.is_empty() && b.1.excess_max > UNSHAPED_EXCESS);
+        while !unshaped
+            && shape_rounds < SHAPE_ROUNDS
             && shape_solves < max_solves
             && rounds < MAX_ROUNDS
             && best.as_ref().is_none_or(|b| !b.1.ideal())
@@ -1799,6 +1815,45 @@ mod tests {
 
     /// The blocked-step scenarios are skipped only when the round gives its order up
     /// whatever they show.
+    /// The lowest order that reproduces is shaped unless its realisability reward joins far
+    /// too late (`UNSHAPED_EXCESS`) and a higher order may still be tried: the 10×10 L route at
+    /// order 2 (its realisability reward joins 15 moves late) is left as it is when order 3
+    /// may follow and shaped when it is the last; a staircase at its lowest order (4, whose
+    /// realisability reward joins at most 4 moves late) is shaped either way.
+    #[test]
+    fn the_lowest_order_is_shaped_unless_its_reward_joins_far_too_late() {
+        use super::super::{Stage, Timer, monotonic};
+        use super::{Learner, Problem};
+        use crate::basis::Basis;
+        use crate::reward::{RewardKind, RewardSpace};
+        let g = Grid::unit(10, 10).unwrap();
+        let routes = [
+            ("L", synth::l_route(&g), 2, true),
+            ("stair3", synth::staircase(&g, 3), 4, false),
+        ];
+        for (name, cells, order, far) in routes {
+            let route = Route::new(&g, cells).unwrap();
+            let problem = Problem::new(&g, &route, 0.9);
+            let space = RewardSpace::new(Basis::legendre(&g, order), RewardKind::Position);
+            for more in [true, false] {
+                let mut learner = Learner::new(&problem, Timer { clock: monotonic });
+                let mut shaping = 0;
+                let r = learner
+                    .run(&space, Some(order), false, more, true, &mut |p| {
+                        shaping += usize::from(p.stage == Stage::Shaping);
+                        ControlFlow::Continue(())
+                    })
+                    .unwrap();
+                assert!(r.reproduces, "{name} more {more}");
+                if far && more {
+                    assert_eq!((shaping, r.shaped), (0, false), "{name} more {more}");
+                } else {
+                    assert!(shaping > 0, "{name} more {more}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn scenarios_are_skipped_only_when_the_order_is_given_up_regardless() {
         use super::{Behaviour, HOPELESS_EXCESS, gives_up};
