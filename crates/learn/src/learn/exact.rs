@@ -528,7 +528,12 @@ impl<'p, 'a> Learner<'p, 'a> {
                         // reward that does not drive the route.
                         return Ok(fail(rounds, scaled(&alpha)));
                     }
-                    best = Some((alpha, self.behaviour()));
+                    // The blocked-step scenarios only matter if this order is shaped.
+                    let mut b = self.behaviour_unblocked();
+                    if !(more && far_too_late(&b)) {
+                        self.behaviour_blocked(&mut b);
+                    }
+                    best = Some((alpha, b));
                     self.last_margin = margin;
                     break;
                 }
@@ -589,11 +594,7 @@ impl<'p, 'a> Learner<'p, 'a> {
         // The lowest order whose realisability reward joins far too late is left as it is
         // when a higher order may be tried (see `UNSHAPED_EXCESS`): the next order starts
         // from that reward, with the paths found so far.
-        let unshaped = more
-            && !known
-            && best
-                .as_ref()
-                .is_some_and(|b| b.1.improper.is_empty() && b.1.excess_max > UNSHAPED_EXCESS);
+        let unshaped = more && !known && best.as_ref().is_some_and(|b| far_too_late(&b.1));
         while !unshaped
             && shape_rounds < SHAPE_ROUNDS
             && shape_solves < max_solves
@@ -1148,14 +1149,6 @@ impl<'p, 'a> Learner<'p, 'a> {
         ok && super::quality::route_margin(&self.planner, p.route) > 0.0
     }
 
-    /// Off-route behaviour of the planner's current solution, with and without the
-    /// blocked-step scenarios.
-    fn behaviour(&mut self) -> Behaviour {
-        let mut b = self.behaviour_unblocked();
-        self.behaviour_blocked(&mut b);
-        b
-    }
-
     /// Off-route behaviour of the planner's current solution, nothing blocked.
     fn behaviour_unblocked(&mut self) -> Behaviour {
         let p = self.problem;
@@ -1272,6 +1265,12 @@ fn gives_up(now: &Behaviour, best: Option<&Behaviour>) -> bool {
     let head = |b: &Behaviour| (b.improper.len(), b.slow);
     hopeless(now)
         && best.is_none_or(|b| head(now) < head(b) || (hopeless(b) && head(now) != head(b)))
+}
+
+/// Whether the realisability reward `b` of the lowest order joins so far too late that the
+/// order is left unshaped when a higher one may be tried (see [`UNSHAPED_EXCESS`]).
+fn far_too_late(b: &Behaviour) -> bool {
+    b.improper.is_empty() && b.excess_max > UNSHAPED_EXCESS
 }
 
 /// Builds one program, creating value and reward variables as rows need them.
