@@ -1812,13 +1812,11 @@ mod tests {
         }
     }
 
-    /// The blocked-step scenarios are skipped only when the round gives its order up
-    /// whatever they show.
     /// The lowest order that reproduces is shaped unless its realisability reward joins far
     /// too late (`UNSHAPED_EXCESS`) and a higher order may still be tried: the 10×10 L route at
     /// order 2 (its realisability reward joins 15 moves late) is left as it is when order 3
     /// may follow and shaped when it is the last; a staircase at its lowest order (4, whose
-    /// realisability reward joins at most 4 moves late) is shaped either way.
+    /// realisability reward joins at most 4 moves late where it arrives) is shaped either way.
     #[test]
     fn the_lowest_order_is_shaped_unless_its_reward_joins_far_too_late() {
         use super::super::{Stage, Timer, monotonic};
@@ -1853,6 +1851,8 @@ mod tests {
         }
     }
 
+    /// The blocked-step scenarios are skipped only when the round gives its order up
+    /// whatever they show.
     #[test]
     fn scenarios_are_skipped_only_when_the_order_is_given_up_regardless() {
         use super::{Behaviour, HOPELESS_EXCESS, gives_up};
