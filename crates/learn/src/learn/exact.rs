@@ -115,9 +115,9 @@ const HOPELESS_EXCESS: u32 = 3 * super::quality::JOIN_SLACK;
 
 /// Worst join excess of the realisability reward beyond which the lowest order that
 /// reproduces is not shaped when a higher one may still be tried: twice the hopeless excess.
-/// Shaping at most halves it (the L routes of `examples/learn_set.rs` at order 2: 15 → 9,
-/// 35 → 19, 55 → 29 at 10×10, 20×20, 30×30), so such an order ends hopeless after its first
-/// round anyway; every other route of the set starts at 5 or less.
+/// Shaping roughly halves it where measured (the L routes of `examples/learn_set.rs` at order
+/// 2: 15 → 9, 35 → 19, 55 → 29 at 10×10, 20×20, 30×30), so such an order ends hopeless after
+/// its first round anyway; every other route of the set starts at 5 or less.
 const UNSHAPED_EXCESS: u32 = 2 * HOPELESS_EXCESS;
 
 /// Extra weight on the shaping rows of a cell that never reaches the destination.
