@@ -85,11 +85,10 @@ impl Rows {
     /// The coefficients column by column (`d` columns of `len()` entries).
     fn columns(&self) -> Vec<f64> {
         let m = self.len();
-        let mut cols = vec![0.0; m * self.d];
-        for (r, g) in self.g.chunks_exact(self.d.max(1)).enumerate() {
-            for (k, v) in g.iter().enumerate() {
-                cols[k * m + r] = *v;
-            }
+        // Written in order, column after column (no zeroing first: every entry is written).
+        let mut cols = Vec::with_capacity(m * self.d);
+        for k in 0..self.d {
+            cols.extend(self.g[k..].iter().step_by(self.d).take(m));
         }
         cols
     }
