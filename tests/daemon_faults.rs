@@ -164,7 +164,9 @@ fn losing_the_landmarks_while_teaching_halts_after_the_configured_time() {
             && waited <= std::time::Duration::from_millis(2200),
         "halted {waited:?} after the last fix (configured 1.5 s)"
     );
-    // The recording was closed, not learned.
+    // The recording was closed, not learned. The recorder closes it on its own thread (an
+    // fsync and a rename) after the halt: wait for it to say so.
+    rig.run("wait-until event demonstration saved timeout 3s");
     let demos: Vec<_> = std::fs::read_dir(rig.state.path().join("demos"))
         .unwrap()
         .flatten()

@@ -473,6 +473,10 @@ impl hw_mocks::Operator for Person {
 
     fn condition(&mut self, condition: &str) -> Result<bool, String> {
         self.catch_up();
+        // `event TEXT`: an event whose text contains TEXT was published.
+        if let Some(text) = condition.strip_prefix("event ") {
+            return Ok(self.events_text_contains(text));
+        }
         let s = &self.status;
         let mut w = condition.split_whitespace();
         Ok(match (w.next(), w.next(), w.next()) {
