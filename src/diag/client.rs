@@ -193,6 +193,10 @@ impl ControlClient {
         let start = Instant::now();
         let mut pause = Duration::from_micros(20);
         loop {
+            // Whether the server still holds the request, looked at *before* reading: it may
+            // answer and let go between the two, and a gone server's answer is still there to
+            // read. (Looked at after, a reply in that gap read as "went away".)
+            let connected = pending.is_connected();
             if let Some(response) = pending
                 .receive()
                 .map_err(|e| DiagError::port("control response", e))?
@@ -202,7 +206,7 @@ impl ControlClient {
                     .read()
                     .map_err(|e| DiagError::Decode(e.to_string()));
             }
-            if !pending.is_connected() {
+            if !connected {
                 return Err(DiagError::Disconnected);
             }
             if start.elapsed() >= timeout {
