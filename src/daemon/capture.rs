@@ -271,22 +271,19 @@ impl Writer {
         if self.current.is_none() {
             self.start(t)?;
         }
+        let port = matches!(entry, Entry::Opened).then(|| self.port(device));
         let Some(cur) = self.current.as_mut() else {
             return Ok(());
         };
         let dev = on_disk(device);
-        let (result, len) = match &entry {
-            Entry::Rx(bytes) => (cur.rec.rx(t, dev, bytes), bytes.len()),
-            Entry::Tx(bytes) => (cur.rec.tx(t, dev, bytes), bytes.len()),
-            Entry::Opened => {
-                let port = match device {
-                    Device::Kobuki => &self.setup.kobuki_port,
-                    Device::StarGazer => &self.setup.stargazer_port,
-                };
-                let port = port.display().to_string();
-                (cur.rec.opened(t, dev, &port), port.len())
+        let (result, len) = match (&entry, &port) {
+            (Entry::Rx(bytes), _) => (cur.rec.rx(t, dev, bytes), bytes.len()),
+            (Entry::Tx(bytes), _) => (cur.rec.tx(t, dev, bytes), bytes.len()),
+            (Entry::Opened, port) => {
+                let port = port.as_deref().unwrap_or_default();
+                (cur.rec.opened(t, dev, port), port.len())
             }
-            Entry::Closed(why) => (cur.rec.closed(t, dev, why), why.len()),
+            (Entry::Closed(why), _) => (cur.rec.closed(t, dev, why), why.len()),
         };
         result.map_err(|e| format!("cannot write the capture {}: {e}", cur.path.display()))?;
         let added = (format::RECORD_HEADER_LEN + len) as u64;
