@@ -150,6 +150,7 @@ fn learn_reproduces_a_realisable_route_and_writes_the_model() {
         assert!(j.get(key).is_some(), "no `{key}` in {j}");
     }
     assert_eq!(j["reproduced"], true);
+    assert_eq!(j["converged"], true);
     assert_eq!(j["basis"], "legendre");
     let order = j["order"].as_u64().unwrap();
     assert!(order >= 2);
@@ -564,7 +565,15 @@ fn bench_prints_the_table_and_writes_the_figure() {
     // A header and one row per size, method and basis.
     let rows: Vec<&str> = table.lines().filter(|l| !l.trim().is_empty()).collect();
     assert!(rows.len() > 2 * 2 * 2, "{table}");
-    for w in ["paper", "exact", "legendre", "indicator", "25", "36"] {
+    for w in [
+        "paper",
+        "exact",
+        "legendre",
+        "indicator",
+        "25",
+        "36",
+        "converged",
+    ] {
         assert!(table.contains(w), "`{w}` not in:\n{table}");
     }
     // The progress bar went to stderr.
@@ -573,6 +582,15 @@ fn bench_prints_the_table_and_writes_the_figure() {
     let rows: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("fig5.json")).unwrap()).unwrap();
     assert_eq!(rows.as_array().unwrap().len(), 8);
+    // The exact method finds its reward on these small grids: every row says so.
+    for r in rows.as_array().unwrap() {
+        if r["method"] == "exact" {
+            assert_eq!(
+                (&r["converged"], &r["runs"]),
+                (&Value::from(1), &Value::from(1))
+            );
+        }
+    }
 
     let o = run(&["bench", "--sizes", "5,x"]);
     assert_eq!(code(&o), 2);

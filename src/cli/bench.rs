@@ -22,9 +22,13 @@ pub struct Args {
     /// Bases: legendre, indicator.
     #[arg(long, default_value = "legendre,indicator")]
     bases: String,
-    /// Learns per configuration (the median is reported).
+    /// Learns per configuration, each from the next seed (the mean is reported, as the
+    /// paper's Fig. 5 averages: its method starts from a random policy).
     #[arg(long, default_value_t = 3)]
     repeats: u32,
+    /// Seed of the paper's random first policy in the first repeat (repeat i uses SEED + i).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
     /// Turns of the staircase route, its legs scaled with the grid (the same shape on every
     /// size).
     #[arg(long, default_value_t = 3, conflicts_with = "step")]
@@ -36,8 +40,9 @@ pub struct Args {
     /// Legendre order of the paper's method: auto (2, 3, … as the paper) or a number.
     #[arg(long, default_value = "auto")]
     paper_order: String,
-    /// The paper's method gives up after this many iterations (indicator basis, fixed order).
-    #[arg(long, default_value_t = 200)]
+    /// The paper's method gives up after this many iterations (indicator basis, fixed order);
+    /// the table counts the runs that found their reward before it.
+    #[arg(long, default_value_t = fig5::MAX_ITERATIONS)]
     max_iterations: u32,
     /// The paper's method with --paper-order auto: iterations per order before the next.
     #[arg(long, default_value_t = 15)]
@@ -104,6 +109,7 @@ fn bench(args: &Args) -> Result<(), Bad> {
         methods,
         bases,
         repeats: if args.quick { 1 } else { args.repeats.max(1) },
+        seed: args.seed,
         route: match args.step {
             Some(step) => RouteFamily::Step(step),
             None => RouteFamily::Turns(args.turns),

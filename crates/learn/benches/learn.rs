@@ -3,13 +3,15 @@
 //!   median, 30×30 ≤ 30 ms, 100×100 ≤ 2 s with peak memory ≤ 200 MB;
 //! * re-plan with one new blocked cell: ≤ 1 ms at 10×10, ≤ 20 ms at 100×100;
 //! * the paper's method on a route with many turns: Legendre ≥ 6× faster than the indicator
-//!   basis at 10×10, the gap growing with the number of states (5×5 … 20×20).
+//!   basis at 10×10, the gap growing with the number of states (here 5×5 and 10×10, the mean
+//!   learn over 8 seeds; larger grids with `apprentice bench`, see [`paper`]).
 //!
 //! The 100×100 learn takes tens of seconds per run; it runs only with
 //! `APPRENTICE_BENCH_LARGE=1`, first, and then also prints the process's peak memory
 //! (`VmHWM`), which at that point is that of the 100×100 learn alone.
 
 use apprentice_learn::basis::BasisKind;
+use apprentice_learn::fig5;
 use apprentice_learn::grid::{Cell, Grid};
 use apprentice_learn::learn::{LearnOptions, Method, OrderChoice, learn};
 use apprentice_learn::lp::Lp;
@@ -17,10 +19,10 @@ use apprentice_learn::model::Model;
 use apprentice_learn::rng::SplitMix64;
 use apprentice_learn::route::Route;
 use apprentice_learn::synth;
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::ops::ControlFlow;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 fn learn_model(g: &Grid, route: &Route, opts: &LearnOptions) -> Model {
     learn(g, route, opts, &mut |_| ControlFlow::Continue(()))
@@ -104,31 +106,59 @@ fn replan(c: &mut Criterion) {
     group.finish();
 }
 
+/// Seeds of the paper's random first policy each measurement runs, one learn each: the time
+/// reported is the mean learn over them, as Fig. 5 plots averages (one seed alone made the
+/// 10×10 ratio anything from 3.5× to 41×).
+const PAPER_SEEDS: u64 = 8;
+
 /// The paper's method on its Fig. 5 route, as `apprentice bench` runs it: the staircase with 3
 /// turns, legs scaled with the grid; Legendre order `auto` as the paper finds it (2, 3, …, 15
-/// iterations each), the indicator basis with 200 iterations (it runs into that limit from
-/// 15×15 on).
+/// iterations each), the indicator basis with `apprentice bench`'s limit of 2000 iterations,
+/// which its runs end well within at 5×5 and 10×10 (at most 219). From 15×15 on an indicator
+/// learn takes 8–45 s (703–1738 iterations) or more, too long for criterion's ten samples of
+/// eight seeds: `apprentice bench --sizes 15,20 --repeats 4` measures those.
 fn paper(c: &mut Criterion) {
     let mut group = c.benchmark_group("learn/paper");
     group.sample_size(10);
+    group.sampling_mode(SamplingMode::Flat);
     for n in [5u32, 10, 15, 20] {
         let g = Grid::unit(n, n).unwrap();
         let r = Route::new(&g, synth::staircase_turns(&g, 3)).unwrap();
-        for (basis, order, max_iterations) in [
-            (BasisKind::Legendre, OrderChoice::Auto { max: None }, 15),
-            (BasisKind::Indicator, OrderChoice::Auto { max: None }, 200),
+        for (basis, max_iterations) in [
+            (BasisKind::Legendre, 15),
+            (BasisKind::Indicator, fig5::MAX_ITERATIONS),
         ] {
+            if basis == BasisKind::Indicator && n > 10 {
+                continue;
+            }
+            // Room for ten samples of eight learns (indicators at 10×10: about 2 s each).
+            let secs = match (basis, n) {
+                (BasisKind::Indicator, 10) => 25,
+                (_, 15 | 20) => 12,
+                _ => 5,
+            };
+            group.measurement_time(Duration::from_secs(secs));
             let opts = LearnOptions {
                 method: Method::Paper,
                 basis,
-                order,
+                order: OrderChoice::Auto { max: None },
                 max_iterations,
                 ..LearnOptions::default()
             };
             group.bench_with_input(
                 BenchmarkId::new(format!("turns3/{}", basis.name()), format!("{n}x{n}")),
                 &opts,
-                |b, o| b.iter(|| learn_model(&g, &r, o)),
+                |b, o| {
+                    b.iter_custom(|iters| {
+                        let t = Instant::now();
+                        for _ in 0..iters {
+                            for seed in 1..=PAPER_SEEDS {
+                                black_box(learn_model(&g, &r, &LearnOptions { seed, ..*o }));
+                            }
+                        }
+                        t.elapsed() / PAPER_SEEDS as u32
+                    })
+                },
             );
         }
     }

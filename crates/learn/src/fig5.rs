@@ -5,9 +5,14 @@
 //! the north-east corner with 3 turns, its legs scaled with the grid ("the complex path (path
 //! with maximum number of permissible turns)": with the same shape on every size, the same
 //! Legendre order can express it, so the states grow and the problem does not; see
-//! docs/learning.md for why 3) — on square grids of growing size; the time of a configuration
-//! is the median over the repeats. The paper's method finds its order as the paper does
-//! (2, 3, … with `order_iterations` each); the indicator basis gets `max_iterations`.
+//! docs/learning.md for why 3) — on square grids of growing size. The paper's method starts
+//! from a seeded random policy and its time depends a lot on that draw (at 10×10, 51–84
+//! iterations with Legendre and 77–219 with indicators over seeds 1–8), so each repeat takes
+//! the next seed and a configuration reports the **mean** over its repeats, as the paper's
+//! Fig. 5 plots average times and iterations. The paper's method finds its order as the paper
+//! does (2, 3, … with `order_iterations` each); the indicator basis gets `max_iterations`, and
+//! a row says how many of its runs found their reward within it: the time of a run that did not
+//! is only a lower bound.
 
 use crate::basis::BasisKind;
 use crate::grid::Grid;
@@ -19,6 +24,13 @@ use serde::Serialize;
 use std::fmt::Write;
 use std::ops::ControlFlow;
 
+/// The paper's iteration limit for the indicator basis (and a fixed order). Large enough for
+/// its runs to end by finding their reward where they can: on the 3-turn staircase they need
+/// 20–40 iterations at 5×5 and 77–219 at 10×10 (seeds 1–8), 703–1738 at 15×15 (seeds 1–4),
+/// and at 20×20 neither seed 1 nor 2 had found it after 2000 (about 70 s each). A limit of 200 cut the
+/// 15×15 runs off at a seventh of their work and made the gap look as if it stopped growing.
+pub const MAX_ITERATIONS: u32 = 2000;
+
 /// What to measure.
 #[derive(Clone, Debug)]
 pub struct Fig5Options {
@@ -27,6 +39,9 @@ pub struct Fig5Options {
     pub methods: Vec<Method>,
     pub bases: Vec<BasisKind>,
     pub repeats: u32,
+    /// Seed of the paper's random first policy in the first repeat; repeat `i` uses
+    /// `seed + i` (the exact method draws nothing).
+    pub seed: u64,
     /// The route on every grid.
     pub route: RouteFamily,
     /// Legendre order for the paper's method (`auto`: 2, 3, … as the paper finds it; or a
@@ -48,10 +63,11 @@ impl Default for Fig5Options {
             methods: vec![Method::Paper, Method::Exact],
             bases: vec![BasisKind::Legendre, BasisKind::Indicator],
             repeats: 3,
+            seed: 1,
             route: RouteFamily::Turns(3),
             paper_order: OrderChoice::Auto { max: None },
             gamma: 0.9,
-            max_iterations: 200,
+            max_iterations: MAX_ITERATIONS,
             order_iterations: 15,
             clock: crate::learn::monotonic,
         }
@@ -84,14 +100,19 @@ pub struct Fig5Row {
     pub basis: &'static str,
     pub size: u32,
     pub states: usize,
+    /// The highest Legendre order a repeat ended at (the seeds can end at different ones).
     pub order: Option<u32>,
-    /// Medians over the repeats.
+    /// Means over the repeats.
     pub total_ms: f64,
     pub lp_ms: f64,
-    pub iterations: u32,
-    pub lp_solves: u32,
+    pub iterations: f64,
+    pub lp_solves: f64,
     /// Every repeat reproduced the route.
     pub reproduced: bool,
+    /// Repeats that found their reward within the iteration limit
+    /// ([`crate::learn::Summary::converged`]), of `runs`.
+    pub converged: u32,
+    pub runs: u32,
 }
 
 /// Runs every configuration; `progress(done, total, what)` after each learn.
@@ -126,7 +147,11 @@ pub fn run(
                     ..LearnOptions::default()
                 };
                 let mut runs = Vec::new();
-                for _ in 0..opts.repeats.max(1) {
+                for i in 0..opts.repeats.max(1) {
+                    let lo = LearnOptions {
+                        seed: opts.seed.wrapping_add(u64::from(i)),
+                        ..lo
+                    };
                     let l = learn(&grid, &route, &lo, &mut |_| ControlFlow::Continue(()))?;
                     runs.push(l.summary);
                     done += 1;
@@ -136,22 +161,22 @@ pub fn run(
                         &format!("{} {} {n}x{n}", method.name(), basis.name()),
                     );
                 }
-                let med = |f: &dyn Fn(&crate::learn::Summary) -> f64| {
-                    let mut v: Vec<f64> = runs.iter().map(f).collect();
-                    v.sort_by(f64::total_cmp);
-                    v[v.len() / 2]
+                let mean = |f: &dyn Fn(&crate::learn::Summary) -> f64| {
+                    runs.iter().map(f).sum::<f64>() / runs.len() as f64
                 };
                 rows.push(Fig5Row {
                     method: method.name(),
                     basis: basis.name(),
                     size: n,
                     states: grid.len(),
-                    order: runs[0].order,
-                    total_ms: med(&|s| s.total_ms),
-                    lp_ms: med(&|s| s.lp_ms),
-                    iterations: med(&|s| s.iterations as f64) as u32,
-                    lp_solves: med(&|s| s.lp_solves as f64) as u32,
+                    order: runs.iter().filter_map(|s| s.order).max(),
+                    total_ms: mean(&|s| s.total_ms),
+                    lp_ms: mean(&|s| s.lp_ms),
+                    iterations: mean(&|s| f64::from(s.iterations)),
+                    lp_solves: mean(&|s| f64::from(s.lp_solves)),
                     reproduced: runs.iter().all(|s| s.reproduced),
+                    converged: runs.iter().filter(|s| s.converged).count() as u32,
+                    runs: runs.len() as u32,
                 });
             }
         }
@@ -162,13 +187,13 @@ pub fn run(
 /// The results as a Markdown table.
 pub fn table(rows: &[Fig5Row]) -> String {
     let mut out = String::from(
-        "| method | basis | grid | states | order | total ms | LP ms | iterations | LP solves | reproduced |\n\
-         |---|---|---|---:|---:|---:|---:|---:|---:|---|\n",
+        "| method | basis | grid | states | order | total ms | LP ms | iterations | LP solves | reproduced | converged |\n\
+         |---|---|---|---:|---:|---:|---:|---:|---:|---|---:|\n",
     );
     for r in rows {
         let _ = writeln!(
             out,
-            "| {} | {} | {}x{} | {} | {} | {:.2} | {:.2} | {} | {} | {} |",
+            "| {} | {} | {}x{} | {} | {} | {:.2} | {:.2} | {:.1} | {:.1} | {} | {}/{} |",
             r.method,
             r.basis,
             r.size,
@@ -179,7 +204,9 @@ pub fn table(rows: &[Fig5Row]) -> String {
             r.lp_ms,
             r.iterations,
             r.lp_solves,
-            if r.reproduced { "yes" } else { "no" }
+            if r.reproduced { "yes" } else { "no" },
+            r.converged,
+            r.runs
         );
     }
     out
@@ -221,7 +248,7 @@ pub fn figure(rows: &[Fig5Row]) -> String {
             "(b) iterations",
             "states",
             "iterations",
-            &series(&|r| r.iterations as f64),
+            &series(&|r| r.iterations),
             true,
         ),
         svg::line_chart(
@@ -275,5 +302,32 @@ mod tests {
         assert_eq!(t.lines().count(), 2 + 8);
         let svg = figure(&rows);
         assert!(svg.contains("(a) total learning time") && svg.contains("exact, indicator"));
+    }
+
+    /// Each repeat draws the paper's first policy from the next seed, and a row is the mean:
+    /// two repeats from seed 1 give the mean of the runs from seeds 1 and 2 alone.
+    #[test]
+    fn repeats_take_successive_seeds_and_report_the_mean() {
+        let one = |seed, repeats| {
+            let opts = Fig5Options {
+                sizes: vec![5],
+                methods: vec![Method::Paper],
+                bases: vec![BasisKind::Legendre],
+                repeats,
+                seed,
+                ..Fig5Options::default()
+            };
+            run(&opts, &mut |_, _, _| {}).unwrap().remove(0)
+        };
+        let (a, b, both) = (one(1, 1), one(2, 1), one(1, 2));
+        assert_ne!(
+            a.iterations, b.iterations,
+            "seeds 1 and 2 should differ here"
+        );
+        assert_eq!(both.iterations, (a.iterations + b.iterations) / 2.0);
+        assert_eq!(both.lp_solves, (a.lp_solves + b.lp_solves) / 2.0);
+        assert_eq!(both.runs, 2);
+        assert_eq!(both.converged, a.converged + b.converged);
+        assert_eq!(both.order, a.order.max(b.order));
     }
 }

@@ -212,6 +212,11 @@ pub struct Summary {
     pub margin: Option<f64>,
     /// The reward was shaped for off-route behaviour (exact method).
     pub shaped: bool,
+    /// The method ended by finding its reward, not by running out of iterations: the paper's
+    /// method met its success test (step 8) at some order; the exact method found an order
+    /// that reproduces the route. (`reproduced` can hold without it: the paper's method may
+    /// end at its limit with a reward whose tie-broken policy happens to drive the route.)
+    pub converged: bool,
     /// Whether a position-only reward can reproduce the route at all, and if not, why.
     pub position_only: PositionOnly,
     /// How the reward behaves off the route.
@@ -328,6 +333,7 @@ pub fn learn(
                 orders_tried: s.tried,
                 lp: work,
                 shaped: r.shaped,
+                converged: r.reproduces,
             }
         }
         Method::Paper => paper::learn(grid, route, opts, &orders, &space_for, timer, progress)?,
@@ -359,6 +365,7 @@ pub fn learn(
         lowest_order: outcome.lowest_order,
         margin: Some(quality.margin).filter(|m| m.is_finite()),
         shaped: outcome.shaped,
+        converged: outcome.converged,
         position_only: position_only.clone(),
         quality: quality.clone(),
         demo_cells: route.cells().to_vec(),
@@ -397,6 +404,8 @@ pub(crate) struct Outcome {
     pub orders_tried: Vec<u32>,
     pub lp: exact::LpWork,
     pub shaped: bool,
+    /// See [`Summary::converged`].
+    pub converged: bool,
 }
 
 /// Cells up to which a search shaping by LPs follows one by fits whose reward does not

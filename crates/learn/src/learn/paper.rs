@@ -307,6 +307,7 @@ pub(crate) fn learn_with(
         orders_tried: tried,
         lp: work,
         shaped: false,
+        converged: found_any,
     })
 }
 
@@ -525,6 +526,22 @@ mod tests {
             assert!(out.iterations < 50, "{objective:?}: {}", out.iterations);
             assert!(margin(&out, &grid, &route) > 1e-3, "{objective:?}");
         }
+    }
+
+    /// `converged` says whether the loop ended by its success test, not by its limit: the
+    /// 5×5 staircase with indicators needs more than one iteration and fewer than 200.
+    #[test]
+    fn converged_tells_success_from_the_iteration_limit() {
+        let cfg = PaperConfig::default();
+        let (cut, _, _) = run(5, 3, BasisKind::Indicator, cfg, 1);
+        assert_eq!((cut.iterations, cut.converged), (1, false));
+        let (done, grid, route) = run(5, 3, BasisKind::Indicator, cfg, 200);
+        assert!(
+            done.converged && done.iterations < 200,
+            "{}",
+            done.iterations
+        );
+        assert!(margin(&done, &grid, &route) > 0.0);
     }
 
     #[test]
