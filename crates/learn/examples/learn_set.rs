@@ -1,7 +1,7 @@
 //! Times the default learner on a fixed set of routes (L routes, staircases, seeded random
 //! routes) and prints the quality of each: `learn_set`, or `ONLY=L30 learn_set` for one,
-//! `ORDER=4 learn_set` at a fixed order; `COEFFS=1` also prints the coefficients (to compare
-//! two versions).
+//! `ORDER=4 learn_set` at a fixed order, `EXTRA=5` with more orders above the lowest;
+//! `COEFFS=1` also prints the coefficients (to compare two versions).
 use apprentice_learn::grid::Grid;
 use apprentice_learn::learn::{LearnOptions, OrderChoice, learn};
 use apprentice_learn::rng::SplitMix64;
@@ -19,6 +19,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let g = Grid::unit(10, 10)?;
         routes.push((format!("stair{st}"), g, synth::staircase(&g, st)));
     }
+    // The route of `apprentice bench` (3 turns, legs scaled to the grid).
+    for n in [20u32, 30] {
+        let g = Grid::unit(n, n)?;
+        routes.push((format!("turns3_{n}"), g, synth::staircase_turns(&g, 3)));
+    }
     let mut rng = SplitMix64::new(99);
     for i in 0..8 {
         let g = Grid::unit(5 + rng.below(6) as u32, 5 + rng.below(6) as u32)?;
@@ -35,13 +40,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let r = Route::new(&g, cells)?;
         let t = std::time::Instant::now();
         // `ORDER=n` fixes the order (to compare against `auto`).
-        let opts = match std::env::var("ORDER").ok().and_then(|o| o.parse().ok()) {
+        let mut opts = match std::env::var("ORDER").ok().and_then(|o| o.parse().ok()) {
             Some(n) => LearnOptions {
                 order: OrderChoice::Fixed(n),
                 ..LearnOptions::default()
             },
             None => LearnOptions::default(),
         };
+        // `EXTRA=n`: orders above the lowest that may be tried (`--extra-orders`).
+        if let Some(n) = std::env::var("EXTRA").ok().and_then(|o| o.parse().ok()) {
+            opts.extra_orders = n;
+        }
         let l = learn(&g, &r, &opts, &mut |_| ControlFlow::Continue(()))?;
         let ms = t.elapsed().as_secs_f64() * 1e3;
         total += ms;

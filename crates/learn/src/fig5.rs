@@ -26,9 +26,10 @@ use std::ops::ControlFlow;
 
 /// The paper's iteration limit for the indicator basis (and a fixed order). Large enough for
 /// its runs to end by finding their reward where they can: on the 3-turn staircase they need
-/// 20–40 iterations at 5×5 and 77–219 at 10×10 (seeds 1–8), 703–1738 at 15×15 (seeds 1–4),
-/// and at 20×20 neither seed 1 nor 2 had found it after 2000 (about 70 s each). A limit of 200 cut the
-/// 15×15 runs off at a seventh of their work and made the gap look as if it stopped growing.
+/// 20–40 iterations at 5×5 and 77–219 at 10×10 (seeds 1–8), 703–1738 at 15×15 (seeds 1–4);
+/// at 20×20 none of seeds 1–4 had found it after 2000 (70–80 s each). A limit of 200 cut
+/// the 15×15 runs off at a seventh of their work and made the gap look as if it stopped
+/// growing.
 pub const MAX_ITERATIONS: u32 = 2000;
 
 /// What to measure.
