@@ -189,7 +189,7 @@ fn grid_and_arena_come_from_the_configuration() {
     std::fs::write(
         &config,
         "[arena]\nxmin = 0.0\nymin = 0.0\nxmax = 4.0\nymax = 4.0\n\n[grid]\nnx = 8\nny = 8\n\n\
-         [learning]\ngamma = 0.8\n",
+         [learning]\ngamma = 0.8\nextra_orders = 0\n",
     )
     .unwrap();
     let model = dir.path("m.json");
@@ -205,6 +205,12 @@ fn grid_and_arena_come_from_the_configuration() {
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let j = json(&o);
     assert_eq!(j["gamma"], 0.8);
+    // `extra_orders = 0`: no order above the lowest that reproduces was tried.
+    assert_eq!(
+        j["orders_tried"].as_array().unwrap().last(),
+        Some(&j["lowest_order"]),
+        "{j}"
+    );
     let m = Model::load(&model).unwrap();
     assert_eq!((m.grid.nx, m.grid.ny), (8, 8));
     assert_eq!(m.arena.xmax, 4.0);

@@ -243,6 +243,12 @@ fn out_of_range() {
         Some(2),
     );
     assert_refused(
+        "[learning]\nextra_orders = 11\n",
+        ProblemKind::OutOfRange,
+        "learning.extra_orders",
+        Some(2),
+    );
+    assert_refused(
         "[teaching]\nflush_interval_s = 2.0\n",
         ProblemKind::OutOfRange,
         "teaching.flush_interval_s",

@@ -32,7 +32,7 @@ pub struct Args {
     #[arg(long, allow_hyphen_values = true)]
     arena: Option<String>,
     /// The daemon's configuration (apprentice.toml): `[arena]`, `[grid]` and `[learning]`
-    /// (gamma, basis, order, max_order) give what the flags leave out.
+    /// (gamma, basis, order, max_order, extra_orders) give what the flags leave out.
     #[arg(long)]
     config: Option<PathBuf>,
     /// Basis of the reward surface: legendre (default) or indicator.
@@ -54,9 +54,9 @@ pub struct Args {
     #[arg(long, allow_hyphen_values = true)]
     gamma: Option<f64>,
     /// Orders above the lowest reproducing one that `auto` may try for better behaviour off
-    /// the route (0: always the lowest).
-    #[arg(long, default_value_t = 3)]
-    extra_orders: u32,
+    /// the route (0: always the lowest; default 3).
+    #[arg(long)]
+    extra_orders: Option<u32>,
     /// The paper's method: iterations per order before giving up.
     #[arg(long, default_value_t = 200)]
     max_iterations: u32,
@@ -241,7 +241,10 @@ fn options(args: &Args, config: Option<&Config>) -> Result<LearnOptions, Bad> {
         gamma,
         max_iterations: args.max_iterations,
         seed: args.seed,
-        extra_orders: args.extra_orders,
+        extra_orders: args
+            .extra_orders
+            .or(learning.map(|l| l.extra_orders))
+            .unwrap_or(LearnOptions::default().extra_orders),
         ..LearnOptions::default()
     })
 }
@@ -328,4 +331,38 @@ fn clean_samples(
         clean_untimed(grid, &track, &opts)
     };
     result.map_err(|e| bad(format!("{}: {}", file.display(), e.describe(&line))))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    fn extra_orders(flags: &[&str], config: Option<&Config>) -> u32 {
+        let argv = ["learn", "--demo", "demo.csv"]
+            .into_iter()
+            .chain(flags.iter().copied());
+        match options(&Cli::parse_from(argv).args, config) {
+            Ok(o) => o.extra_orders,
+            Err(_) => panic!("options refused {flags:?}"),
+        }
+    }
+
+    #[test]
+    fn extra_orders_come_from_the_flag_then_the_configuration_then_the_default() {
+        let mut c = Config::default();
+        c.learning.extra_orders = 0;
+        assert_eq!(extra_orders(&[], Some(&c)), 0);
+        assert_eq!(extra_orders(&["--extra-orders", "5"], Some(&c)), 5);
+        assert_eq!(
+            extra_orders(&[], None),
+            LearnOptions::default().extra_orders
+        );
+    }
 }

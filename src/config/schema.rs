@@ -260,6 +260,9 @@ pub struct LearningConfig {
     pub order: Order,
     /// Highest order `order = "auto"` tries.
     pub max_order: u32,
+    /// Orders above the lowest reproducing one that `order = "auto"` may try when that
+    /// one's reward does not behave off the route (0: always the lowest).
+    pub extra_orders: u32,
     pub method: Method,
     /// Policy iterations before a run gives up (not reproduced).
     pub max_iterations: u32,
@@ -272,6 +275,7 @@ impl Default for LearningConfig {
             basis: Basis::Legendre,
             order: Order::Auto,
             max_order: 8,
+            extra_orders: 3,
             method: Method::Exact,
             max_iterations: 200,
         }

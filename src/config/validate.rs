@@ -346,6 +346,13 @@ fn learning(c: &Config, k: &mut Checker<'_>) {
     k.range("learning.gamma", l.gamma, B::X(0.0), B::X(1.0), "");
     k.int("learning.max_order", u64::from(l.max_order), 2, 20, "");
     k.int(
+        "learning.extra_orders",
+        u64::from(l.extra_orders),
+        0,
+        10,
+        "",
+    );
+    k.int(
         "learning.max_iterations",
         u64::from(l.max_iterations),
         1,

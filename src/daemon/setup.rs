@@ -106,6 +106,7 @@ pub fn learn_options(c: &Config) -> LearnOptions {
         },
         gamma: l.gamma,
         max_iterations: l.max_iterations,
+        extra_orders: l.extra_orders,
         ..LearnOptions::default()
     }
 }
@@ -150,6 +151,10 @@ mod tests {
         assert_eq!((g.nx(), g.ny()), (10, 10));
         let o = learn_options(&c);
         assert_eq!(o.order, OrderChoice::Auto { max: Some(8) });
+        assert_eq!(o.extra_orders, 3);
+        let mut more = c.clone();
+        more.learning.extra_orders = 5;
+        assert_eq!(learn_options(&more).extra_orders, 5);
         assert_eq!(o.method, LearnMethod::Exact);
         assert!(unused_key_warnings(&c).is_empty());
     }
