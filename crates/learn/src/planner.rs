@@ -101,6 +101,12 @@ pub struct Planner {
     active: Vec<u32>,
     /// The tie-broken best move of each active cell in the last improvement sweep.
     tie: Vec<u8>,
+    /// The unblocked policy's tree upside down: the cells whose move leads into cell `t`
+    /// are `feeders[feeders_at[t]..feeders_at[t + 1]]`, in move order from `t`. Built with
+    /// each base solution, so a re-plan finds the cells upstream of a block without looking
+    /// at every neighbour's move.
+    feeders_at: Vec<u32>,
+    feeders: Vec<u32>,
 }
 
 impl Planner {
@@ -141,6 +147,8 @@ impl Planner {
             sweeps: 0,
             active: Vec::with_capacity(n),
             tie: vec![NO_ACTION; n],
+            feeders_at: vec![0; n + 1],
+            feeders: vec![0; n],
         };
         p.install(rewards);
         // Start from the greedy policy for the immediate reward, then iterate to the optimum.
@@ -181,6 +189,28 @@ impl Planner {
         self.iterate();
         self.base_v.copy_from_slice(&self.v);
         self.base_pol.copy_from_slice(&self.pol);
+        self.index_feeders();
+    }
+
+    /// Rebuilds `feeders` from the base policy (every cell has one move, so there are at
+    /// most as many feeders as cells; the goal feeds nothing).
+    fn index_feeders(&mut self) {
+        let mut k = 0;
+        for t in 0..self.grid.len() {
+            self.feeders_at[t] = k as u32;
+            for a in 0..4 {
+                let s = self.nbr[t][a];
+                if s == NONE || s as usize == self.goal {
+                    continue;
+                }
+                let m = self.base_pol[s as usize];
+                if m < 4 && self.nbr[s as usize][m as usize] == t as u32 && k < self.feeders.len() {
+                    self.feeders[k] = s;
+                    k += 1;
+                }
+            }
+        }
+        self.feeders_at[self.grid.len()] = k as u32;
     }
 
     /// The neighbour table (cell index → neighbour per move, [`NONE`] off the grid).
@@ -496,19 +526,11 @@ impl Planner {
     /// Appends to `active` the unseen free cells whose unblocked move leads into `t`.
     #[inline]
     fn push_feeders(&mut self, t: usize) {
-        for a in 0..4 {
-            let s = self.nbr[t][a];
-            if s == NONE {
-                continue;
-            }
-            let s = s as usize;
-            if self.state[s] != 0 || s == self.goal {
-                continue;
-            }
-            let m = self.base_pol[s];
-            if m < 4 && self.nbr[s][m as usize] == t as u32 {
-                self.state[s] = 1;
-                self.active.push(s as u32);
+        let (from, to) = (self.feeders_at[t] as usize, self.feeders_at[t + 1] as usize);
+        for &s in &self.feeders[from..to] {
+            if self.state[s as usize] == 0 {
+                self.state[s as usize] = 1;
+                self.active.push(s);
             }
         }
     }
@@ -667,6 +689,14 @@ impl Planner {
         for &s0 in active.iter() {
             let s0 = s0 as usize;
             if state[s0] != 0 {
+                continue;
+            }
+            // Most cells come after the one their move leads to (a re-plan's order is up
+            // the tree): their value follows at once, without a walk.
+            let (r, next) = step.of(s0);
+            if state[next] == 2 {
+                v[s0] = r + g * v[next];
+                state[s0] = 2;
                 continue;
             }
             stack.clear();

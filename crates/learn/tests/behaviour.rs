@@ -148,3 +148,28 @@ proptest! {
         prop_assert!(r.is_ok(), "{}; route {:?}", r.unwrap_err(), route.cells());
     }
 }
+
+/// The summary's quality is measured on the search's own planner (no second solve at the
+/// end): it must be exactly what a fresh planner on the saved model measures.
+#[test]
+fn the_reported_quality_is_that_of_the_saved_model() {
+    use apprentice_learn::learn::quality::Quality;
+    let mut rng = SplitMix64::new(5);
+    let mut routes = Vec::new();
+    for n in [6u32, 10] {
+        let g = Grid::unit(n, n).unwrap();
+        routes.push((g, synth::l_route(&g)));
+        routes.push((g, synth::staircase(&g, 3)));
+        routes.push((g, synth::random_route(&g, 12, &mut rng)));
+    }
+    for (g, cells) in routes {
+        let route = Route::new(&g, cells).unwrap();
+        let l = learn(&g, &route, &LearnOptions::default(), &mut |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        let mut planner = l.model.planner().unwrap();
+        let fresh = Quality::measure(&mut planner, &g, &route);
+        assert_eq!(l.summary.quality, fresh, "{:?}", route.cells());
+    }
+}

@@ -88,7 +88,7 @@ impl Rows {
         // Written in order, column after column (no zeroing first: every entry is written).
         let mut cols = Vec::with_capacity(m * self.d);
         for k in 0..self.d {
-            cols.extend(self.g[k..].iter().step_by(self.d).take(m));
+            cols.extend(self.g.chunks_exact(self.d).map(|row| row[k]));
         }
         cols
     }
@@ -161,9 +161,9 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
             add_product(&cols, m, alpha.as_slice(), &mut z);
         }
         flips.clear();
-        for r in 0..m {
-            let on = z[r] > 0.0;
-            if on != active[r] {
+        for (r, (&zr, &act)) in z.iter().zip(&active).enumerate() {
+            let on = zr > 0.0;
+            if on != act {
                 flips.push(r);
             }
             on_count += usize::from(on);
@@ -237,15 +237,13 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         switching.clear();
         slope.fill(0.0);
         add_product(&cols, m, delta.as_slice(), &mut slope);
-        for r in 0..m {
-            let sl = slope[r];
-            let (at0, at1) = (z[r] > 0.0, z[r] + sl > 0.0);
+        for (r, ((&zr, &sl), &w)) in z.iter().zip(&slope).zip(&rows.w).enumerate() {
+            let (at0, at1) = (zr > 0.0, zr + sl > 0.0);
             if at0 && at1 {
-                let w = rows.w[r];
-                c1 += w * z[r] * sl;
+                c1 += w * zr * sl;
                 c2 += w * sl * sl;
-                f_const += w * z[r] * z[r];
-                f_lin += 2.0 * w * z[r] * sl;
+                f_const += w * zr * zr;
+                f_lin += 2.0 * w * zr * sl;
                 f_quad += w * sl * sl;
             } else if at0 || at1 {
                 switching.push(r);

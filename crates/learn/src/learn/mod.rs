@@ -334,18 +334,26 @@ pub fn learn(
                 lp: work,
                 shaped: r.shaped,
                 converged: r.reproduces,
+                quality: s.quality,
             }
         }
         Method::Paper => paper::learn(grid, route, opts, &orders, &space_for, timer, progress)?,
     };
 
-    let mut planner = crate::planner::Planner::new(
-        *grid,
-        outcome.space.table(&outcome.coeffs),
-        opts.gamma,
-        route.goal(),
-    );
-    let quality = Quality::measure(&mut planner, grid, route);
+    // The exact method measured its chosen reward already, on a planner holding just this
+    // table; the paper's method (or a search where no order reproduced) is measured here.
+    let quality = match outcome.quality {
+        Some(q) => q,
+        None => {
+            let mut planner = crate::planner::Planner::new(
+                *grid,
+                outcome.space.table(&outcome.coeffs),
+                opts.gamma,
+                route.goal(),
+            );
+            Quality::measure(&mut planner, grid, route)
+        }
+    };
     let total_ms = ms(timer.now().saturating_sub(t0).as_nanos());
     let lp_ms = ms(outcome.lp.nanos);
     let summary = Summary {
@@ -406,6 +414,9 @@ pub(crate) struct Outcome {
     pub shaped: bool,
     /// See [`Summary::converged`].
     pub converged: bool,
+    /// How the chosen reward behaves, if the method measured it (on a planner holding
+    /// exactly `space.table(&coeffs)`).
+    pub quality: Option<Quality>,
 }
 
 /// Cells up to which a search shaping by LPs follows one by fits whose reward does not

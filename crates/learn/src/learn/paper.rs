@@ -308,6 +308,7 @@ pub(crate) fn learn_with(
         lp: work,
         shaped: false,
         converged: found_any,
+        quality: None,
     })
 }
 
