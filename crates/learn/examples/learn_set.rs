@@ -1,7 +1,11 @@
 //! Times the default learner on a fixed set of routes (L routes, staircases, seeded random
 //! routes) and prints the quality of each: `learn_set`, or `ONLY=L30 learn_set` for one,
 //! `ORDER=4 learn_set` at a fixed order, `EXTRA=5` with more orders above the lowest;
-//! `COEFFS=1` also prints the coefficients (to compare two versions).
+//! `COEFFS=1` also prints the coefficients (to compare two versions); `BIG=1` adds the L routes
+//! of 50×50 and 100×100; `NOISE=seed` perturbs every solution by a relative 1e-7 (see
+//! `LearnOptions::perturb`). Each line also says how the saved model goes round every blocked
+//! inner route cell: taught cells lost beyond the best way round, summed, and blocks after
+//! which the destination is not reached.
 use apprentice_learn::grid::Grid;
 use apprentice_learn::learn::{LearnOptions, OrderChoice, learn};
 use apprentice_learn::rng::SplitMix64;
@@ -11,7 +15,12 @@ use std::ops::ControlFlow;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut routes = Vec::new();
-    for n in [10u32, 20, 30] {
+    let sizes: &[u32] = if std::env::var_os("BIG").is_some() {
+        &[10, 20, 30, 50, 100]
+    } else {
+        &[10, 20, 30]
+    };
+    for &n in sizes {
         let g = Grid::unit(n, n)?;
         routes.push((format!("L{n}"), g, synth::l_route(&g)));
     }
@@ -47,6 +56,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             },
             None => LearnOptions::default(),
         };
+        // `NOISE=seed`: every LP and fit solution perturbed by a relative 1e-7
+        // (`LearnOptions::perturb`), to see how much a route's outcome hangs on rounding.
+        opts.perturb = std::env::var("NOISE").ok().and_then(|o| o.parse().ok());
         // `EXTRA=n`: orders above the lowest that may be tried (`--extra-orders`).
         if let Some(n) = std::env::var("EXTRA").ok().and_then(|o| o.parse().ok()) {
             opts.extra_orders = n;
@@ -56,9 +68,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         total += ms;
         let q = &l.summary.quality;
         behaving += usize::from(q.behaves());
+        // Going round each blocked inner route cell: taught cells lost beyond the best way
+        // round, summed, and blocks after which the destination is not reached.
+        let mut planner = l.model.planner()?;
+        let (mut lost, mut unreached) = (0, 0);
+        for d in apprentice_learn::learn::detour::detours(&mut planner, &g, &r) {
+            lost += d.best.saturating_sub(d.kept);
+            unreached += usize::from(!d.reached_goal);
+        }
         println!(
-            "{name:7} {ms:8.2} ms solves {:2} order {:?} behaves {} shortest {}/{} excess {}",
+            "{name:7} {ms:8.2} ms solves {:2} fits {:3} rounds {:3} order {:?} behaves {} shortest {}/{} excess {} lost {lost} unreached {unreached}",
             l.summary.lp_solves,
+            l.summary.shaping_fits,
+            l.summary.iterations,
             l.summary.order,
             q.behaves(),
             q.join_shortest,

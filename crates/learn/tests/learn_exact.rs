@@ -189,3 +189,42 @@ fn bad_options_are_refused_not_panicked_on() {
     let other = Route::new(&big, synth::l_route(&big)).unwrap();
     assert!(learn(&g, &other, &LearnOptions::default(), &mut go).is_err());
 }
+
+/// `perturb` moves the digits of every solution, never the route: each seed still reproduces
+/// it, the same seed gives the same model, another seed other coefficients.
+#[test]
+fn perturbed_learns_still_reproduce_and_repeat() {
+    let g = Grid::unit(10, 10).unwrap();
+    let route = Route::new(&g, synth::staircase(&g, 3)).unwrap();
+    let run = |perturb| {
+        let opts = LearnOptions {
+            perturb,
+            ..LearnOptions::default()
+        };
+        learn(&g, &route, &opts, &mut go).unwrap().summary
+    };
+    let plain = run(None);
+    let a = run(Some(1));
+    assert!(plain.reproduced && a.reproduced);
+    assert_eq!(a.coefficients, run(Some(1)).coefficients);
+    assert_ne!(a.coefficients, plain.coefficients);
+    assert_ne!(a.coefficients, run(Some(2)).coefficients);
+}
+
+/// The 30×30 L route of the benchmarks keeps order 4 (about 15 ms): an order is given up as
+/// hopeless only from its third shaping round (`HOPELESS_FROM`); from the second, this route
+/// lost order 4, unperturbed and under some perturbations, and took 30 times as long.
+#[test]
+fn the_30_by_30_l_route_is_learned_at_order_4_under_perturbations() {
+    let g = Grid::unit(30, 30).unwrap();
+    let route = Route::new(&g, synth::l_route(&g)).unwrap();
+    for perturb in [None, Some(1), Some(2), Some(3)] {
+        let opts = LearnOptions {
+            perturb,
+            ..LearnOptions::default()
+        };
+        let s = learn(&g, &route, &opts, &mut go).unwrap().summary;
+        assert!(s.quality.behaves(), "{perturb:?}: {:?}", s.quality);
+        assert_eq!(s.order, Some(4), "{perturb:?}");
+    }
+}

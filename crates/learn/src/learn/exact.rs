@@ -8,7 +8,11 @@
 //! the coefficients `α`, one per path. They are homogeneous in `α`: "some reward makes the
 //! route the unique optimum" is the same as "they hold with margin 1 for some `α`".
 //!
-//! **Phase 1, realisability.** Start with one path per condition — the quickest way from `s'`
+//! **Phase 1, realisability.** With a Legendre basis a squared-hinge fit of the route rows at
+//! margin 1 ([`super::hinge`]) comes first, cut by planning as below: when the planner shows
+//! its reward to make the route the unique optimum, that reward is the proof, and no LP is
+//! solved. Only when the fits give up does the LP decide, and only the LP can prove that an
+//! order cannot. The LP: start with one path per condition — the quickest way from `s'`
 //! back onto the route and along it (the optimal path under the reward one hopes for) — and
 //! maximise the margin `t` of all rows over `|α| ≤ 1` (always feasible: `α = 0` gives `t = 0`).
 //! Then plan on the reward found: wherever the optimal path from some `s'` beats the route by
@@ -58,6 +62,10 @@ use std::ops::ControlFlow;
 /// The smallest margin (in reward units, with `|α| ≤ 1`) that counts as reproducing.
 pub const REALISABLE: f64 = 1e-6;
 
+/// The relative size of [`LearnOptions::perturb`](super::LearnOptions::perturb)'s changes:
+/// about what a solver's tolerance leaves.
+pub const PERTURBATION: f64 = 1e-7;
+
 /// Largest number of LPs per order (a guard; usually 1–4).
 const MAX_ROUNDS: u32 = 40;
 
@@ -97,6 +105,20 @@ const HARD_WEIGHT: f64 = 1e4;
 /// The part of its margin of 1 a route row must keep in a fit before it is cut again.
 const FIT_KEEP: f64 = 0.5;
 
+/// Realisability fits per order at most before the margin LP decides (cut rounds; the routes
+/// of `examples/learn_set.rs` need one to three).
+const REALISE_FITS: u32 = 6;
+
+/// `λ` of a realisability fit: every route row has weight 1 and margin 1, so `λ` only keeps
+/// the normal equations definite.
+const REALISE_LAMBDA: f64 = 1e-9;
+
+/// The shaping round from which the hopeless rule may give an order up. Measured on the
+/// routes of `examples/learn_set.rs` unperturbed and with `NOISE=1..8`: from the second round,
+/// the 30×30 L route lost order 4 in four runs of nine, the unperturbed one among them (to
+/// order 5, up to 35 times slower); from the third, in none.
+const HOPELESS_FROM: u32 = 3;
+
 /// `λ` of the fit's `λ‖α‖²`: keeps the normal equations definite without pulling the
 /// coefficients (of order `1/t*`) in.
 const FIT_LAMBDA: f64 = 1e-6;
@@ -113,8 +135,10 @@ const MAX_SCENARIOS: usize = 24;
 /// counts as joining quickly.
 const HOPELESS_EXCESS: u32 = 3 * super::quality::JOIN_SLACK;
 
-/// Worst join excess of the realisability reward beyond which the lowest order that
+/// Worst join excess of the LP's realisability reward beyond which the lowest order that
 /// reproduces is not shaped when a higher one may still be tried: twice the hopeless excess.
+/// (A fit's realisability reward is already as good as shaping makes the LP's: the
+/// hopeless excess itself is its limit.)
 /// Shaping roughly halves it where measured (the L routes of `examples/learn_set.rs` at order
 /// 2: 15 → 9, 35 → 19, 55 → 29 at 10×10, 20×20, 30×30), so such an order ends hopeless after
 /// its first round anyway; every other route of the set starts at 5 or less.
@@ -397,6 +421,8 @@ pub(crate) struct Learner<'p, 'a> {
     /// its row list: rows are only ever appended within an order, and a row's `g` depends
     /// only on the row and the space, so each shaping round writes out only the new ones.
     row_cache: std::cell::RefCell<Vec<f64>>,
+    /// See [`Learner::perturb`].
+    jitter: Option<crate::rng::SplitMix64>,
 }
 
 /// A space's key (Legendre degrees, dimension) and its [`tree_features`].
@@ -436,7 +462,7 @@ impl Carry {
 }
 
 impl<'p, 'a> Learner<'p, 'a> {
-    pub fn new(problem: &'p Problem<'a>, timer: Timer) -> Learner<'p, 'a> {
+    pub fn new(problem: &'p Problem<'a>, timer: Timer, perturb: Option<u64>) -> Learner<'p, 'a> {
         let n = problem.grid.len();
         let table = RewardTable::from_cells(&vec![0.0; n]);
         let planner = Planner::new(*problem.grid, table, problem.gamma, problem.route.goal());
@@ -456,6 +482,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             carry: None,
             tree_cache: Default::default(),
             row_cache: Default::default(),
+            jitter: perturb.map(crate::rng::SplitMix64::new),
         }
     }
 
@@ -505,7 +532,36 @@ impl<'p, 'a> Learner<'p, 'a> {
 
         // Phase 1: realisability (skipped when a contained basis already reproduced).
         let mut best: Option<(Vec<f64>, Behaviour)> = None;
-        if !known {
+        let by_fit = if !known && fit && dense_suits(space) {
+            self.realise_by_fit(
+                space,
+                &conds,
+                &mut rows,
+                &mut acc,
+                &mut rounds,
+                order,
+                progress,
+            )?
+        } else {
+            None
+        };
+        // How late the realisability reward may join and still be shaped when a higher order
+        // may be tried (see `UNSHAPED_EXCESS`).
+        let unshaped_excess = if by_fit.is_some() {
+            HOPELESS_EXCESS
+        } else {
+            UNSHAPED_EXCESS
+        };
+        let far_too_late = |b: &Behaviour| b.improper.is_empty() && b.excess_max > unshaped_excess;
+        if let Some((alpha, margin)) = by_fit {
+            // The blocked-step scenarios only matter if this order is shaped.
+            let mut b = self.behaviour_unblocked();
+            if !(more && far_too_late(&b)) {
+                self.behaviour_blocked(&mut b);
+            }
+            best = Some((alpha, b));
+            self.last_margin = margin;
+        } else if !known {
             loop {
                 rounds += 1;
                 report(progress, Stage::Margin, order, rounds)?;
@@ -631,7 +687,8 @@ impl<'p, 'a> Learner<'p, 'a> {
             // The blocked-step scenarios (most of a round's planning) are only needed while
             // the order may still be kept: not when this round gives it up anyway (see the
             // hopeless rule below) whatever they show.
-            if !(more && gives_up(&behaviour, best.as_ref().map(|b| &b.1))) {
+            let may_give_up = more && shape_rounds >= HOPELESS_FROM;
+            if !(may_give_up && gives_up(&behaviour, best.as_ref().map(|b| &b.1))) {
                 self.behaviour_blocked(&mut behaviour);
             }
             let improved = best.as_ref().is_none_or(|b| behaviour.key() < b.1.key());
@@ -649,7 +706,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             // A basis whose best reward so far has every cell arriving but some joining far
             // later than a shortest way does not get there by further rounds (they refine
             // detours and single cells, not the reward's shape): leave it to the next order.
-            if more
+            if may_give_up
                 && best
                     .as_ref()
                     .is_some_and(|b| b.1.improper.is_empty() && b.1.excess_max > HOPELESS_EXCESS)
@@ -726,6 +783,72 @@ impl<'p, 'a> Learner<'p, 'a> {
         })
     }
 
+    /// Phase 1 by fits: squared-hinge fits of the route rows at margin 1, each cut by
+    /// planning as the margin LP is. `Some((α scaled to |α| ≤ 1, its exact margin))` when the
+    /// planner shows the fit's reward to make the route the unique optimum (the planner then
+    /// holds it); `None` when the fits give up — a route row they cannot hold, a cut that
+    /// finds no new path, or `REALISE_FITS` rounds — and the LP must decide. The rows cut here
+    /// stay: they are conditions of the route either way.
+    #[allow(clippy::too_many_arguments)]
+    fn realise_by_fit(
+        &mut self,
+        space: &RewardSpace,
+        conds: &[Condition],
+        rows: &mut Vec<Row>,
+        acc: &mut Accumulator,
+        rounds: &mut u32,
+        order: Option<u32>,
+        progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
+    ) -> Result<Option<(Vec<f64>, f64)>, LearnError> {
+        let p = self.problem;
+        let mut start = vec![0.0; space.dim()];
+        for _ in 0..REALISE_FITS {
+            *rounds += 1;
+            report(progress, Stage::Margin, order, *rounds)?;
+            let mut fit_rows = super::hinge::Rows::with_capacity(space.dim(), rows.len());
+            self.dense_rows(space, rows, Mode::Margin, &mut |_, g| fit_rows.push(g, 1.0));
+            let t0 = self.timer.now();
+            let fit = super::hinge::fit(&fit_rows, &start, REALISE_LAMBDA);
+            self.work.fits += 1;
+            self.work.nanos += self.timer.now().saturating_sub(t0).as_nanos();
+            let Some(mut fit) = fit else { return Ok(None) };
+            self.work.iterations += fit.steps as u32;
+            self.perturb(&mut fit.alpha);
+            if fit_rows.worst(&fit.alpha) > FIT_KEEP {
+                // A route row the fit cannot hold: most likely no reward can (the LP decides).
+                return Ok(None);
+            }
+            let table = space.table(&fit.alpha);
+            let tree_v = p.tree_values(&table);
+            self.planner.set_rewards(table);
+            let known_paths: usize = self.route_paths.iter().map(Vec::len).sum();
+            if self.cut_route(space, conds, &tree_v, FIT_KEEP, rows, acc) == 0 {
+                let top = fit.alpha.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+                if top == 0.0 || !self.reproduces() {
+                    return Ok(None);
+                }
+                let margin = super::quality::route_margin(&self.planner, p.route) / top;
+                return Ok((margin > REALISABLE).then(|| (scaled(&fit.alpha), margin)));
+            }
+            if self.route_paths.iter().map(Vec::len).sum::<usize>() == known_paths {
+                // Only paths the rows already hold beat the route: more fits cannot help.
+                return Ok(None);
+            }
+            start = fit.alpha;
+        }
+        Ok(None)
+    }
+
+    /// Multiplies every coefficient by `1 + 1e-7·u`, `u` uniform in `[−1, 1]`, when
+    /// [`LearnOptions::perturb`](super::LearnOptions::perturb) asks for it (robustness studies).
+    fn perturb(&mut self, alpha: &mut [f64]) {
+        if let Some(rng) = self.jitter.as_mut() {
+            for a in alpha.iter_mut() {
+                *a *= 1.0 + PERTURBATION * (2.0 * rng.unit() - 1.0);
+            }
+        }
+    }
+
     /// A shaping solution: with a Legendre basis the squared-hinge fit of every row
     /// ([`super::hinge`]) from `start`, with the indicator basis (or if the fit fails) the
     /// shaping LP.
@@ -769,8 +892,9 @@ impl<'p, 'a> Learner<'p, 'a> {
             let fit = super::hinge::fit(&fit_rows, start, lambda);
             self.work.fits += 1;
             self.work.nanos += self.timer.now().saturating_sub(t0).as_nanos();
-            if let Some(fit) = fit {
+            if let Some(mut fit) = fit {
                 self.work.iterations += fit.steps as u32;
+                self.perturb(&mut fit.alpha);
                 return Ok(Solved::Point {
                     alpha: fit.alpha,
                     margin: 1.0,
@@ -1004,10 +1128,14 @@ impl<'p, 'a> Learner<'p, 'a> {
         };
         self.work.iterations += sol.iterations;
         match sol.status {
-            LpStatus::Optimal => Ok(Solved::Point {
-                alpha: sol.x[..d].to_vec(),
-                margin: margin_var.map_or(1.0, |t| sol.x[t]),
-            }),
+            LpStatus::Optimal => {
+                let mut alpha = sol.x[..d].to_vec();
+                self.perturb(&mut alpha);
+                Ok(Solved::Point {
+                    alpha,
+                    margin: margin_var.map_or(1.0, |t| sol.x[t]),
+                })
+            }
             // Neither program can be infeasible or unbounded (see `Mode`); if the solver says
             // so anyway, treat it as a failed solve.
             LpStatus::Infeasible | LpStatus::Unbounded if matches!(mode, Mode::Shape(_)) => {
@@ -1265,12 +1393,6 @@ fn gives_up(now: &Behaviour, best: Option<&Behaviour>) -> bool {
     let head = |b: &Behaviour| (b.improper.len(), b.slow);
     hopeless(now)
         && best.is_none_or(|b| head(now) < head(b) || (hopeless(b) && head(now) != head(b)))
-}
-
-/// Whether the realisability reward `b` of the lowest order joins so far too late that the
-/// order is left unshaped when a higher one may be tried (see [`UNSHAPED_EXCESS`]).
-fn far_too_late(b: &Behaviour) -> bool {
-    b.improper.is_empty() && b.excess_max > UNSHAPED_EXCESS
 }
 
 /// Builds one program, creating value and reward variables as rows need them.
@@ -1767,7 +1889,7 @@ mod tests {
         let timer = Timer { clock: monotonic };
         for kind in [RewardKind::Position, RewardKind::Directional] {
             let space = RewardSpace::new(Basis::legendre(&g, 4), kind);
-            let fresh = Learner::new(&problem, timer);
+            let fresh = Learner::new(&problem, timer, None);
             let mut rows: Vec<Row> = route_conditions(&problem)
                 .into_iter()
                 .map(|cond| Row {
@@ -1803,7 +1925,7 @@ mod tests {
                 out
             };
             let want = collect(&fresh, &rows);
-            let cached = Learner::new(&problem, timer);
+            let cached = Learner::new(&problem, timer, None);
             for cut in [rows.len() / 3, rows.len() / 2, rows.len()] {
                 let got = collect(&cached, &rows[..cut]);
                 assert_eq!(got, want[..cut * space.dim()], "{kind:?}, {cut} rows");
@@ -1812,11 +1934,54 @@ mod tests {
         }
     }
 
+    /// With fits, realisability needs no LP where a fit's reward drives the route (the
+    /// planner's check is the proof), and the LP still proves it where no reward can: the
+    /// 10×10 L route at order 2, and the 3-step staircase at order 2 (its lowest is 4).
+    #[test]
+    fn realisability_is_shown_by_a_fit_and_refuted_by_the_lp() {
+        use super::super::{Timer, monotonic};
+        use super::{Learner, Problem};
+        use crate::basis::Basis;
+        use crate::reward::{RewardKind, RewardSpace};
+        let g = Grid::unit(10, 10).unwrap();
+        let space = RewardSpace::new(Basis::legendre(&g, 2), RewardKind::Position);
+        for (name, cells, can) in [
+            ("L", synth::l_route(&g), true),
+            ("stair3", synth::staircase(&g, 3), false),
+        ] {
+            let route = Route::new(&g, cells).unwrap();
+            let problem = Problem::new(&g, &route, 0.9);
+            let mut learner = Learner::new(&problem, Timer { clock: monotonic }, None);
+            let r = learner
+                .run(&space, Some(2), false, true, true, &mut |_| {
+                    ControlFlow::Continue(())
+                })
+                .unwrap();
+            assert_eq!(r.reproduces, can, "{name}");
+            assert!(learner.work.fits > 0, "{name}");
+            if can {
+                assert_eq!(learner.work.solves, 0, "{name}: an LP was solved");
+            } else {
+                assert!(learner.work.solves > 0, "{name}: refuted without the LP");
+            }
+            // Without fits the LP decides alone, the same way.
+            let mut lp_only = Learner::new(&problem, Timer { clock: monotonic }, None);
+            let r = lp_only
+                .run(&space, Some(2), false, true, false, &mut |_| {
+                    ControlFlow::Continue(())
+                })
+                .unwrap();
+            assert_eq!(r.reproduces, can, "{name}, LP only");
+            assert!(lp_only.work.solves > 0 && lp_only.work.fits == 0, "{name}");
+        }
+    }
+
     /// The lowest order that reproduces is shaped unless its realisability reward joins far
-    /// too late (`UNSHAPED_EXCESS`) and a higher order may still be tried: the 10×10 L route at
-    /// order 2 (its realisability reward joins 15 moves late) is left as it is when order 3
-    /// may follow and shaped when it is the last; a staircase at its lowest order (4, whose
-    /// realisability reward joins at most 4 moves late where it arrives) is shaped either way.
+    /// too late and a higher order may still be tried: the 10×10 L route at order 2 (its
+    /// realisability fit's reward joins 9 moves late, more than `HOPELESS_EXCESS`; the LP's
+    /// 15, more than `UNSHAPED_EXCESS`) is left as it is when order 3 may follow and shaped
+    /// when it is the last; a staircase at its lowest order (4, whose realisability reward
+    /// joins at most 4 moves late where it arrives) is shaped either way, by fits or LPs.
     #[test]
     fn the_lowest_order_is_shaped_unless_its_reward_joins_far_too_late() {
         use super::super::{Stage, Timer, monotonic};
@@ -1832,20 +1997,24 @@ mod tests {
             let route = Route::new(&g, cells).unwrap();
             let problem = Problem::new(&g, &route, 0.9);
             let space = RewardSpace::new(Basis::legendre(&g, order), RewardKind::Position);
-            for more in [true, false] {
-                let mut learner = Learner::new(&problem, Timer { clock: monotonic });
+            for (more, fit) in [(true, true), (false, true), (true, false), (false, false)] {
+                let mut learner = Learner::new(&problem, Timer { clock: monotonic }, None);
                 let mut shaping = 0;
                 let r = learner
-                    .run(&space, Some(order), false, more, true, &mut |p| {
+                    .run(&space, Some(order), false, more, fit, &mut |p| {
                         shaping += usize::from(p.stage == Stage::Shaping);
                         ControlFlow::Continue(())
                     })
                     .unwrap();
-                assert!(r.reproduces, "{name} more {more}");
+                assert!(r.reproduces, "{name} more {more} fit {fit}");
                 if far && more {
-                    assert_eq!((shaping, r.shaped), (0, false), "{name} more {more}");
+                    assert_eq!(
+                        (shaping, r.shaped),
+                        (0, false),
+                        "{name} more {more} fit {fit}"
+                    );
                 } else {
-                    assert!(shaping > 0, "{name} more {more}");
+                    assert!(shaping > 0, "{name} more {more} fit {fit}");
                 }
             }
         }

@@ -97,6 +97,13 @@ impl Rows {
         &self.g[r * self.d..(r + 1) * self.d]
     }
 
+    /// The largest miss `b_r + g_r·α` of any row (negative: every row holds with room).
+    pub fn worst(&self, alpha: &[f64]) -> f64 {
+        (0..self.len())
+            .map(|r| self.b[r] + dot(self.row(r), alpha))
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
     /// `Σ_r w_r max(0, 1 + g_r·α)² + λ‖α‖²`.
     pub fn objective(&self, alpha: &[f64], lambda: f64) -> f64 {
         let miss: f64 = (0..self.len())

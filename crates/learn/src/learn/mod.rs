@@ -115,6 +115,13 @@ pub struct LearnOptions {
     /// may be tried when its reward leaves cells that never reach the destination or join the
     /// route slowly (0: always the lowest).
     pub extra_orders: u32,
+    /// Robustness studies only (`examples/learn_set.rs`, `NOISE=`): every LP and fit
+    /// solution of the exact method is multiplied, coefficient by coefficient, by
+    /// `1 + 1e-7·u` with `u` uniform in `[−1, 1]` drawn from this seed — about what a
+    /// solver's tolerance leaves. The shaping's discrete choices react to changes this
+    /// small, so a route's learn time and behaviour are judged over several seeds. Every
+    /// result is still verified by planning. `None` everywhere else.
+    pub perturb: Option<u64>,
     /// Used only to report how long learning took.
     pub clock: Clock,
 }
@@ -130,6 +137,7 @@ impl Default for LearnOptions {
             max_iterations: 200,
             seed: 1,
             extra_orders: 3,
+            perturb: None,
             clock: monotonic,
         }
     }
@@ -452,7 +460,7 @@ fn search_orders(
     progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<Searched, LearnError> {
     let (grid, route) = (problem.grid, problem.route);
-    let mut learner = exact::Learner::new(problem, timer);
+    let mut learner = exact::Learner::new(problem, timer, opts.perturb);
     let mut tried = Vec::new();
     let mut rounds = 0;
     let mut last: Option<(Option<u32>, RewardSpace, exact::OrderResult)> = None;
