@@ -3,7 +3,8 @@
 //! `ORDER=4 learn_set` at a fixed order, `EXTRA=5` with more orders above the lowest;
 //! `COEFFS=1` also prints the coefficients (to compare two versions); `BIG=1` adds the L routes
 //! of 50×50 and 100×100; `NOISE=seed` perturbs every solution by a relative 1e-7 (see
-//! `LearnOptions::perturb`). Each line also says how the saved model goes round every blocked
+//! `LearnOptions::perturb`); `MORE=1` adds routes outside the set (other L sizes, random routes
+//! from another seed on grids up to 20×20). Each line also says how the saved model goes round every blocked
 //! inner route cell: taught cells lost beyond the best way round, summed, and blocks after
 //! which the destination is not reached.
 use apprentice_learn::grid::Grid;
@@ -32,6 +33,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for n in [20u32, 30] {
         let g = Grid::unit(n, n)?;
         routes.push((format!("turns3_{n}"), g, synth::staircase_turns(&g, 3)));
+    }
+    // `MORE=1`: routes outside the set the learner was tuned on — L routes of other sizes,
+    // and random routes from another seed on larger grids.
+    if std::env::var_os("MORE").is_some() {
+        for n in [15u32, 25, 40] {
+            let g = Grid::unit(n, n)?;
+            routes.push((format!("L{n}"), g, synth::l_route(&g)));
+        }
+        let mut rng = SplitMix64::new(7);
+        for i in 0..10 {
+            let g = Grid::unit(8 + rng.below(13) as u32, 8 + rng.below(13) as u32)?;
+            let cells = synth::random_route(&g, 6 + rng.below(30) as usize, &mut rng);
+            routes.push((format!("more{i}"), g, cells));
+        }
     }
     let mut rng = SplitMix64::new(99);
     for i in 0..8 {
