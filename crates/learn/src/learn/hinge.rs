@@ -11,8 +11,9 @@
 //! many multiply-adds at sparse-factorisation speed and a solve takes 20 of them. The fit has
 //! no hard rows: the route's rows get a weight large enough
 //! that they keep most of their margin of 1, and the learner verifies the route by planning
-//! on the reward it returns (the LP's job, the proof that an order can or cannot reproduce a
-//! route, stays with the LP).
+//! on the reward it returns. The same fit of the route rows alone shows that an order can
+//! reproduce a route when the planner confirms its reward; the proof that an order cannot
+//! stays with the LP.
 
 use nalgebra::{DMatrix, DVector};
 

@@ -147,7 +147,7 @@ impl Default for LearnOptions {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Stage {
-    /// Exact method: the margin LP (iteration = cutting-plane round).
+    /// Exact method: realisability, by fits or the margin LP (iteration = cutting-plane round).
     Margin,
     /// Exact method: the shaping LP.
     Shaping,
