@@ -1,59 +1,25 @@
-//! Times the default learner on a fixed set of routes (L routes, staircases, seeded random
-//! routes) and prints the quality of each: `learn_set`, or `ONLY=L30 learn_set` for one,
-//! `ORDER=4 learn_set` at a fixed order, `EXTRA=5` with more orders above the lowest;
-//! `COEFFS=1` also prints the coefficients (to compare two versions); `BIG=1` adds the L routes
-//! of 50×50 and 100×100; `NOISE=seed` perturbs every solution by a relative 1e-7 (see
-//! `LearnOptions::perturb`); `MORE=1` adds routes outside the set (other L sizes, random routes
-//! from another seed on grids up to 20×20). Each line also says how the saved model goes round every blocked
-//! inner route cell: taught cells lost beyond the best way round, summed, and blocks after
-//! which the destination is not reached.
-use apprentice_learn::grid::Grid;
+//! Times the default learner on a fixed set of routes (`common/route_set.rs`: L routes,
+//! staircases, seeded random routes) and prints the quality of each: `learn_set`, or
+//! `ONLY=L30 learn_set` for one, `ORDER=4 learn_set` at a fixed order, `EXTRA=5` with more orders
+//! above the lowest; `COEFFS=1` also prints the coefficients (to compare two versions); `BIG=1`
+//! adds the L routes of 50×50 and 100×100, `MORE=1` routes outside the set (other L sizes,
+//! random routes from another seed on grids up to 20×20); `NOISE=seed` perturbs every solution
+//! by a relative 1e-7 (see `LearnOptions::perturb`, and `learn_spread` for the spread over
+//! seeds). Each line also says how the saved model goes round every blocked inner route cell:
+//! taught cells lost beyond the best way round, summed, and blocks after which the destination
+//! is not reached.
 use apprentice_learn::learn::{LearnOptions, OrderChoice, learn};
-use apprentice_learn::rng::SplitMix64;
 use apprentice_learn::route::Route;
-use apprentice_learn::synth;
 use std::ops::ControlFlow;
 
+#[path = "common/route_set.rs"]
+mod route_set;
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut routes = Vec::new();
-    let sizes: &[u32] = if std::env::var_os("BIG").is_some() {
-        &[10, 20, 30, 50, 100]
-    } else {
-        &[10, 20, 30]
-    };
-    for &n in sizes {
-        let g = Grid::unit(n, n)?;
-        routes.push((format!("L{n}"), g, synth::l_route(&g)));
-    }
-    for st in [2u32, 3] {
-        let g = Grid::unit(10, 10)?;
-        routes.push((format!("stair{st}"), g, synth::staircase(&g, st)));
-    }
-    // The route of `apprentice bench` (3 turns, legs scaled to the grid).
-    for n in [20u32, 30] {
-        let g = Grid::unit(n, n)?;
-        routes.push((format!("turns3_{n}"), g, synth::staircase_turns(&g, 3)));
-    }
-    // `MORE=1`: routes outside the set the learner was tuned on — L routes of other sizes,
-    // and random routes from another seed on larger grids.
-    if std::env::var_os("MORE").is_some() {
-        for n in [15u32, 25, 40] {
-            let g = Grid::unit(n, n)?;
-            routes.push((format!("L{n}"), g, synth::l_route(&g)));
-        }
-        let mut rng = SplitMix64::new(7);
-        for i in 0..10 {
-            let g = Grid::unit(8 + rng.below(13) as u32, 8 + rng.below(13) as u32)?;
-            let cells = synth::random_route(&g, 6 + rng.below(30) as usize, &mut rng);
-            routes.push((format!("more{i}"), g, cells));
-        }
-    }
-    let mut rng = SplitMix64::new(99);
-    for i in 0..8 {
-        let g = Grid::unit(5 + rng.below(6) as u32, 5 + rng.below(6) as u32)?;
-        let cells = synth::random_route(&g, 4 + rng.below(16) as usize, &mut rng);
-        routes.push((format!("rand{i}"), g, cells));
-    }
+    let routes = route_set::routes(
+        std::env::var_os("BIG").is_some(),
+        std::env::var_os("MORE").is_some(),
+    )?;
     let mut total = 0.0;
     let mut behaving = 0;
     let only = std::env::var("ONLY").ok();
