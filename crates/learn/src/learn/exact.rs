@@ -131,17 +131,17 @@ const DETOUR_SLACK: usize = 3;
 const MAX_SCENARIOS: usize = 24;
 
 /// Worst join excess (extra moves over a shortest way onto the route) beyond which an order
-/// is given up after one shaping round when a higher one may still be tried: three times what
-/// counts as joining quickly.
+/// is given up (from shaping round `HOPELESS_FROM` on) when a higher one may still be tried:
+/// three times what counts as joining quickly.
 const HOPELESS_EXCESS: u32 = 3 * super::quality::JOIN_SLACK;
 
 /// Worst join excess of the LP's realisability reward beyond which the lowest order that
 /// reproduces is not shaped when a higher one may still be tried: twice the hopeless excess.
-/// (A fit's realisability reward is already as good as shaping makes the LP's: the
-/// hopeless excess itself is its limit.)
 /// Shaping roughly halves it where measured (the L routes of `examples/learn_set.rs` at order
-/// 2: 15 → 9, 35 → 19, 55 → 29 at 10×10, 20×20, 30×30), so such an order ends hopeless after
-/// its first round anyway; every other route of the set starts at 5 or less.
+/// 2: 15 → 9, 35 → 19, 55 → 29 at 10×10, 20×20, 30×30), so such an order would end hopeless
+/// anyway; every other route of the set starts at 5 or less. A fit's realisability reward
+/// starts about where shaping takes the LP's (the 10×10 L route: 9), so for it the limit is
+/// the hopeless excess itself.
 const UNSHAPED_EXCESS: u32 = 2 * HOPELESS_EXCESS;
 
 /// Extra weight on the shaping rows of a cell that never reaches the destination.
