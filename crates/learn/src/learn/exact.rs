@@ -1951,28 +1951,28 @@ mod tests {
         ] {
             let route = Route::new(&g, cells).unwrap();
             let problem = Problem::new(&g, &route, 0.9);
-            let mut learner = Learner::new(&problem, Timer { clock: monotonic }, None);
-            let r = learner
-                .run(&space, Some(2), false, true, true, &mut |_| {
-                    ControlFlow::Continue(())
-                })
-                .unwrap();
-            assert_eq!(r.reproduces, can, "{name}");
-            assert!(learner.work.fits > 0, "{name}");
+            // `(reproduces, LP solves, fits)` at order 2, realisability only wanted.
+            let run = |fit: bool| {
+                let mut learner = Learner::new(&problem, Timer { clock: monotonic }, None);
+                let r = learner
+                    .run(&space, Some(2), false, true, fit, &mut |_| {
+                        ControlFlow::Continue(())
+                    })
+                    .unwrap();
+                (r.reproduces, learner.work.solves, learner.work.fits)
+            };
+            let (reproduces, solves, fits) = run(true);
+            assert_eq!(reproduces, can, "{name}");
+            assert!(fits > 0, "{name}");
             if can {
-                assert_eq!(learner.work.solves, 0, "{name}: an LP was solved");
+                assert_eq!(solves, 0, "{name}: an LP was solved");
             } else {
-                assert!(learner.work.solves > 0, "{name}: refuted without the LP");
+                assert!(solves > 0, "{name}: refuted without the LP");
             }
             // Without fits the LP decides alone, the same way.
-            let mut lp_only = Learner::new(&problem, Timer { clock: monotonic }, None);
-            let r = lp_only
-                .run(&space, Some(2), false, true, false, &mut |_| {
-                    ControlFlow::Continue(())
-                })
-                .unwrap();
-            assert_eq!(r.reproduces, can, "{name}, LP only");
-            assert!(lp_only.work.solves > 0 && lp_only.work.fits == 0, "{name}");
+            let (reproduces, solves, fits) = run(false);
+            assert_eq!(reproduces, can, "{name}, LP only");
+            assert!(solves > 0 && fits == 0, "{name}");
         }
     }
 
