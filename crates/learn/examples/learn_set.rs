@@ -49,14 +49,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         total += ms;
         let q = &l.summary.quality;
         behaving += usize::from(q.behaves());
-        // Going round each blocked inner route cell: taught cells lost beyond the best way
-        // round, summed, and blocks after which the destination is not reached.
-        let mut planner = l.model.planner()?;
-        let (mut lost, mut unreached) = (0, 0);
-        for d in apprentice_learn::learn::detour::detours(&mut planner, &g, &r) {
-            lost += d.best.saturating_sub(d.kept);
-            unreached += usize::from(!d.reached_goal);
-        }
+        let (lost, unreached) = route_set::detour_loss(&l.model, &g, &r)?;
         println!(
             "{name:7} {ms:8.2} ms solves {:2} fits {:3} rounds {:3} order {:?} behaves {} shortest {}/{} excess {} lost {lost} unreached {unreached}",
             l.summary.lp_solves,

@@ -6,7 +6,6 @@
 //! One run of one route says little: changes below any solver's tolerance move the shaping's
 //! discrete choices (docs/learning.md, "How much a learn hangs on rounding"). `BIG=1`, `MORE=1`
 //! and `ONLY=name` as in `learn_set`.
-use apprentice_learn::learn::detour::detours;
 use apprentice_learn::learn::{LearnOptions, learn};
 use apprentice_learn::route::Route;
 use std::collections::BTreeSet;
@@ -56,12 +55,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let t = std::time::Instant::now();
             let l = learn(&g, &route, &opts, &mut |_| ControlFlow::Continue(()))?;
             let ms = t.elapsed().as_secs_f64() * 1e3;
-            let mut planner = l.model.planner()?;
-            let (mut lo, mut un) = (0, 0);
-            for d in detours(&mut planner, &g, &route) {
-                lo += d.best.saturating_sub(d.kept);
-                un += usize::from(!d.reached_goal);
-            }
+            let (lo, un) = route_set::detour_loss(&l.model, &g, &route)?;
             let q = &l.summary.quality;
             off_route = q.off_route;
             runs.push(Run {

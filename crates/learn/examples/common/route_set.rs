@@ -1,9 +1,13 @@
 //! The route set of `learn_set` and `learn_spread`: L routes, staircases, the 3-turn
 //! staircases of `apprentice bench`, seeded random routes; `big` adds the L routes of 50×50 and
 //! 100×100, `more` routes outside the set the learner was tuned on (L routes of other sizes,
-//! random routes from another seed on grids up to 20×20).
+//! random routes from another seed on grids up to 20×20); and how a learned model goes round
+//! blocked route cells.
 use apprentice_learn::grid::{Cell, Grid, GridError};
+use apprentice_learn::learn::detour::detours;
+use apprentice_learn::model::Model;
 use apprentice_learn::rng::SplitMix64;
+use apprentice_learn::route::Route;
 use apprentice_learn::synth;
 
 pub fn routes(big: bool, more: bool) -> Result<Vec<(String, Grid, Vec<Cell>)>, GridError> {
@@ -44,4 +48,20 @@ pub fn routes(big: bool, more: bool) -> Result<Vec<(String, Grid, Vec<Cell>)>, G
         routes.push((format!("rand{i}"), g, cells));
     }
     Ok(routes)
+}
+
+/// How `model` goes round each blocked inner cell of `route`: the taught cells lost beyond the
+/// best way round, summed, and the blocks after which its plan never reaches the destination.
+pub fn detour_loss(
+    model: &Model,
+    grid: &Grid,
+    route: &Route,
+) -> Result<(usize, usize), Box<dyn std::error::Error>> {
+    let mut planner = model.planner()?;
+    let (mut lost, mut unreached) = (0, 0);
+    for d in detours(&mut planner, grid, route) {
+        lost += d.best.saturating_sub(d.kept);
+        unreached += usize::from(!d.reached_goal);
+    }
+    Ok((lost, unreached))
 }
