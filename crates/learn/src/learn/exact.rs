@@ -420,7 +420,9 @@ pub(crate) struct Learner<'p, 'a> {
     /// The dense rows (`g`, `d` entries each) of the order being learned, in the order of
     /// its row list: rows are only ever appended within an order, and a row's `g` depends
     /// only on the row and the space, so each shaping round writes out only the new ones.
-    row_cache: std::cell::RefCell<Vec<f64>>,
+    /// Kept as the fits take them (column by column, see [`super::hinge::Rows`]), each
+    /// fit setting the weights afresh.
+    row_cache: std::cell::RefCell<super::hinge::Rows>,
     /// See [`Learner::perturb`].
     jitter: Option<crate::rng::SplitMix64>,
 }
@@ -500,7 +502,7 @@ impl<'p, 'a> Learner<'p, 'a> {
     ) -> Result<OrderResult, LearnError> {
         let p = self.problem;
         let d = space.dim();
-        self.row_cache.borrow_mut().clear();
+        *self.row_cache.borrow_mut() = super::hinge::Rows::new(d);
         let mut acc = Accumulator::new(d);
         let conds = route_conditions(p);
         if self.route_paths.len() != conds.len() {
@@ -875,21 +877,22 @@ impl<'p, 'a> Learner<'p, 'a> {
                     }
                 }
             }
-            let mut fit_rows = super::hinge::Rows::with_capacity(space.dim(), rows.len());
-            self.dense_rows(space, rows, Mode::Shape(limit), &mut |row, g| {
-                let w = match row.kind {
+            self.cache_rows(space, rows);
+            let mut fit_rows = self.row_cache.borrow_mut();
+            for (w, row) in fit_rows.weights_mut().iter_mut().zip(rows) {
+                *w = match row.kind {
                     RowKind::Hard => HARD_WEIGHT,
                     RowKind::Soft => weight[row.cond.s] / f64::from(per_cell[row.cond.s]),
                     RowKind::Detour { scn, .. } | RowKind::DetourBack { scn, .. } => {
                         DETOUR_WEIGHT / f64::from(per_scn[scn])
                     }
                 };
-                fit_rows.push(g, w);
-            });
+            }
             let t0 = self.timer.now();
             // `λ` in the units of the margin-1 coefficients (of order `1/t*`).
             let lambda = FIT_LAMBDA * self.last_margin * self.last_margin;
             let fit = super::hinge::fit(&fit_rows, start, lambda);
+            drop(fit_rows);
             self.work.fits += 1;
             self.work.nanos += self.timer.now().saturating_sub(t0).as_nanos();
             if let Some(mut fit) = fit {
@@ -1034,12 +1037,40 @@ impl<'p, 'a> Learner<'p, 'a> {
 
     /// Every row of a program (only the hard ones for the margin program) written out over
     /// the coefficients alone, `g·α ≤ −1`: the values of target paths and virtual routes are
-    /// dense feature sums `F·α`, computed once per call.
+    /// dense feature sums `F·α`, computed once per call. Shaping programs take every row, in
+    /// list order: the cached ones are handed out as they are (the margin program skips
+    /// rows, and is solved once per cut round).
     fn dense_rows(
         &self,
         space: &RewardSpace,
         rows: &[Row],
         mode: Mode,
+        out: &mut dyn FnMut(&Row, &[f64]),
+    ) {
+        let margin = mode == Mode::Margin;
+        if !margin {
+            let cache = self.row_cache.borrow();
+            let mut g = vec![0.0; space.dim()];
+            for (r, row) in rows.iter().enumerate().take(cache.len()) {
+                cache.row_into(r, &mut g);
+                out(row, &g);
+            }
+        }
+        self.write_rows(space, rows, margin, out);
+    }
+
+    /// Makes the row cache hold every row of the shaping program `rows`.
+    fn cache_rows(&self, space: &RewardSpace, rows: &[Row]) {
+        self.write_rows(space, rows, false, &mut |_, _| {});
+    }
+
+    /// Writes out the rows of `rows` not in the row cache (every hard one for the margin
+    /// program, which is not cached), handing each to `out`.
+    fn write_rows(
+        &self,
+        space: &RewardSpace,
+        rows: &[Row],
+        margin: bool,
         out: &mut dyn FnMut(&Row, &[f64]),
     ) {
         let p = self.problem;
@@ -1053,26 +1084,20 @@ impl<'p, 'a> Learner<'p, 'a> {
             );
         }
         let tree: &[f64] = &cache.1;
-        // Shaping programs take every row, in list order: the cached ones are handed out
-        // as they are (the margin program skips rows, and is solved once per cut round).
         let mut rows_cache = self.row_cache.borrow_mut();
-        if mode != Mode::Margin {
-            let have = rows_cache.len();
-            rows_cache.reserve((rows.len() * d).saturating_sub(have));
+        if rows_cache.dim() != d {
+            *rows_cache = super::hinge::Rows::new(d);
         }
-        let cached = if mode == Mode::Margin || d == 0 {
+        let cached = if margin {
             0
         } else {
-            (rows_cache.len() / d).min(rows.len())
+            rows_cache.len().min(rows.len())
         };
-        for (row, g) in rows[..cached].iter().zip(rows_cache.chunks_exact(d)) {
-            out(row, g);
-        }
         let mut scn: Vec<Option<Vec<f64>>> = vec![None; self.scenarios.len()];
         let mut g = vec![0.0; d];
         let gamma = p.gamma;
         for row in &rows[cached..] {
-            if row.kind != RowKind::Hard && mode == Mode::Margin {
+            if row.kind != RowKind::Hard && margin {
                 continue;
             }
             let c = &row.cond;
@@ -1101,8 +1126,9 @@ impl<'p, 'a> Learner<'p, 'a> {
             };
             axpy(&mut g, -gamma, via);
             out(row, &g);
-            if mode != Mode::Margin {
-                rows_cache.extend_from_slice(&g);
+            if !margin {
+                // The weight is set by each fit.
+                rows_cache.push(&g, 0.0);
             }
         }
     }
@@ -1930,7 +1956,7 @@ mod tests {
                 let got = collect(&cached, &rows[..cut]);
                 assert_eq!(got, want[..cut * space.dim()], "{kind:?}, {cut} rows");
             }
-            assert_eq!(cached.row_cache.borrow().len(), want.len());
+            assert_eq!(cached.row_cache.borrow().len() * space.dim(), want.len());
         }
     }
 

@@ -37,11 +37,20 @@ const MAX_STEPS_LARGE: usize = 15;
 /// carried.
 const RECOMPUTE: usize = 16;
 
-/// The rows of a fit: `g_r·α ≤ −1` with weight `w_r`, `d` coefficients.
+/// The rows of a fit: `b_r + g_r·α ≤ 0` with weight `w_r`, `d` coefficients. The `g` are
+/// kept column by column (column `k` holds `g_rk` of every row, `stride` apart): the products
+/// `G·x` of every Newton step are then `d` sweeps down contiguous columns (independent
+/// multiply-adds, which vectorise) instead of `m` short dot products, each a chain of
+/// dependent additions; and rows appended later (a shaping round's cuts) go into the room
+/// left at the foot of each column, so a set of rows kept across fits is never transposed
+/// again.
 #[derive(Clone, Debug, Default)]
 pub struct Rows {
     d: usize,
-    g: Vec<f64>,
+    m: usize,
+    /// Room for this many rows per column.
+    stride: usize,
+    cols: Vec<f64>,
     w: Vec<f64>,
     /// `b_r` of the row `b_r + g_r·α ≤ 0` (1 for a condition "beats by 1").
     b: Vec<f64>,
@@ -56,7 +65,9 @@ impl Rows {
     pub fn with_capacity(d: usize, rows: usize) -> Rows {
         Rows {
             d,
-            g: Vec::with_capacity(rows * d),
+            m: 0,
+            stride: rows,
+            cols: vec![0.0; rows * d],
             w: Vec::with_capacity(rows),
             b: Vec::with_capacity(rows),
         }
@@ -70,50 +81,93 @@ impl Rows {
     /// Adds the row `b + g·α ≤ 0` with weight `w > 0`.
     pub fn push_offset(&mut self, b: f64, g: &[f64], w: f64) {
         debug_assert_eq!(g.len(), self.d);
-        self.g.extend_from_slice(g);
+        if self.m == self.stride {
+            self.grow();
+        }
+        for (k, &gk) in g.iter().enumerate() {
+            self.cols[k * self.stride + self.m] = gk;
+        }
+        self.m += 1;
         self.w.push(w);
         self.b.push(b);
     }
 
+    /// Twice the room per column (the columns moved apart). Never a power of two: columns
+    /// 4 KiB apart would all fall into the same cache sets.
+    fn grow(&mut self) {
+        let stride = (2 * self.stride).max(64) | 8;
+        let mut cols = vec![0.0; stride * self.d];
+        if self.stride > 0 {
+            for (to, from) in cols
+                .chunks_exact_mut(stride)
+                .zip(self.cols.chunks_exact(self.stride))
+            {
+                to[..self.m].copy_from_slice(&from[..self.m]);
+            }
+        }
+        self.cols = cols;
+        self.stride = stride;
+    }
+
+    /// No rows (the room stays).
+    pub fn clear(&mut self) {
+        self.m = 0;
+        self.w.clear();
+        self.b.clear();
+    }
+
+    /// The coefficients of the basis the rows are over.
+    pub fn dim(&self) -> usize {
+        self.d
+    }
+
     pub fn len(&self) -> usize {
-        self.w.len()
+        self.m
     }
 
     pub fn is_empty(&self) -> bool {
-        self.w.is_empty()
+        self.m == 0
     }
 
-    /// The coefficients column by column (`d` columns of `len()` entries).
-    fn columns(&self) -> Vec<f64> {
-        let m = self.len();
-        // Written in order, column after column (no zeroing first: every entry is written).
-        let mut cols = Vec::with_capacity(m * self.d);
-        for k in 0..self.d {
-            cols.extend(self.g.chunks_exact(self.d).map(|row| row[k]));
+    /// The weights, in row order (to weigh rows kept across fits afresh).
+    pub fn weights_mut(&mut self) -> &mut [f64] {
+        &mut self.w
+    }
+
+    /// Row `r`'s `g` into `out` (`d` entries).
+    pub fn row_into(&self, r: usize, out: &mut [f64]) {
+        for (k, o) in out.iter_mut().enumerate().take(self.d) {
+            *o = self.cols[k * self.stride + r];
         }
-        cols
-    }
-
-    fn row(&self, r: usize) -> &[f64] {
-        &self.g[r * self.d..(r + 1) * self.d]
     }
 
     /// The largest miss `b_r + g_r·α` of any row (negative: every row holds with room).
     pub fn worst(&self, alpha: &[f64]) -> f64 {
+        let mut g = vec![0.0; self.d];
         (0..self.len())
-            .map(|r| self.b[r] + dot(self.row(r), alpha))
+            .map(|r| {
+                self.row_into(r, &mut g);
+                self.b[r] + dot(&g, alpha)
+            })
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
     /// `Σ_r w_r max(0, 1 + g_r·α)² + λ‖α‖²`.
     pub fn objective(&self, alpha: &[f64], lambda: f64) -> f64 {
+        let mut g = vec![0.0; self.d];
         let miss: f64 = (0..self.len())
             .map(|r| {
-                let z = self.b[r] + dot(self.row(r), alpha);
+                self.row_into(r, &mut g);
+                let z = self.b[r] + dot(&g, alpha);
                 if z > 0.0 { self.w[r] * z * z } else { 0.0 }
             })
             .sum();
         miss + lambda * dot(alpha, alpha)
+    }
+
+    /// `out += G·x` (`out`: one entry per row).
+    fn add_product(&self, x: &[f64], out: &mut [f64]) {
+        add_product(&self.cols, self.stride, self.m, x, out);
     }
 }
 
@@ -128,13 +182,30 @@ pub struct Fit {
 /// Minimises `Σ_r w_r max(0, 1 + g_r·α)² + λ‖α‖²` from `start` (`λ > 0`). `None` when the
 /// normal equations cannot be factorised (rows with non-finite entries).
 pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { fit_avx2(rows, start, lambda) };
+    }
+    fit_any(rows, start, lambda)
+}
+
+/// [`fit`] compiled for AVX2: the row loops run four entries at a time instead of two. The
+/// same operations in the same order (no fused multiply-adds), so the same result to the
+/// last bit as on any other CPU.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn fit_avx2(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
+    fit_any(rows, start, lambda)
+}
+
+#[inline(always)]
+fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     let d = rows.d;
     let m = rows.len();
     let mut alpha = DVector::from_column_slice(start);
-    // The rows again, column by column: `G·α` is then `d` sweeps down contiguous columns
-    // (independent multiply-adds, which vectorise) instead of `m` short dot products, each
-    // a chain of dependent additions.
-    let cols = rows.columns();
+    // One row's `g`, gathered from the columns for the normal equations.
+    let mut g = vec![0.0; d];
     let mut z = vec![0.0; m];
     let mut slope = vec![0.0; m];
     let mut active = vec![false; m];
@@ -166,7 +237,7 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         // and recomputed now and then so that rounding cannot build up.
         if steps % RECOMPUTE == 1 {
             z.copy_from_slice(&rows.b);
-            add_product(&cols, m, alpha.as_slice(), &mut z);
+            rows.add_product(alpha.as_slice(), &mut z);
         }
         flips.clear();
         for (r, (&zr, &act)) in z.iter().zip(&active).enumerate() {
@@ -192,13 +263,13 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
                 active[r] = !active[r];
             }
             for r in (0..m).filter(|&r| active[r]) {
-                accumulate(&mut hess, b.as_mut_slice(), rows, r, 1.0);
+                accumulate(&mut hess, b.as_mut_slice(), rows, r, 1.0, &mut g);
             }
         } else {
             for &r in &flips {
                 let sign = if active[r] { -1.0 } else { 1.0 };
                 active[r] = !active[r];
-                accumulate(&mut hess, b.as_mut_slice(), rows, r, sign);
+                accumulate(&mut hess, b.as_mut_slice(), rows, r, sign, &mut g);
             }
         }
         built = true;
@@ -244,7 +315,7 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         let (mut f_const, mut f_lin, mut f_quad) = (0.0, 0.0, 0.0);
         switching.clear();
         slope.fill(0.0);
-        add_product(&cols, m, delta.as_slice(), &mut slope);
+        rows.add_product(delta.as_slice(), &mut slope);
         for (r, ((&zr, &sl), &w)) in z.iter().zip(&slope).zip(&rows.w).enumerate() {
             let (at0, at1) = (zr > 0.0, zr + sl > 0.0);
             if at0 && at1 {
@@ -297,6 +368,7 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
 /// usually lies among the first few, so they are not all sorted), carrying the piece's slope
 /// and intercept; on the piece that holds the root both are summed afresh, so that no
 /// rounding from rows added and taken out along the sweep reaches it.
+#[inline(always)]
 fn line_search(
     z: &[f64],
     slope: &[f64],
@@ -387,9 +459,10 @@ fn sift_down(h: &mut [(f64, usize)], mut i: usize) {
 /// Adds `sign ×` row `r`'s terms to the normal equations: `w g gᵀ` to the upper triangle of
 /// `hess` (row-major, `d × d`) and `−w b_r g` to `b`. Summed over contiguous slices, so that
 /// it vectorises.
-fn accumulate(hess: &mut [f64], b: &mut [f64], rows: &Rows, r: usize, sign: f64) {
+#[inline(always)]
+fn accumulate(hess: &mut [f64], b: &mut [f64], rows: &Rows, r: usize, sign: f64, g: &mut [f64]) {
     let d = rows.d;
-    let g = rows.row(r);
+    rows.row_into(r, g);
     let w = sign * rows.w[r];
     for i in 0..d {
         let wi = w * g[i];
@@ -404,13 +477,14 @@ fn accumulate(hess: &mut [f64], b: &mut [f64], rows: &Rows, r: usize, sign: f64)
     }
 }
 
-/// `out += G·x` for `G` (`m` rows) stored column by column.
-fn add_product(cols: &[f64], m: usize, x: &[f64], out: &mut [f64]) {
-    for (col, &xk) in cols.chunks_exact(m.max(1)).zip(x) {
+/// `out += G·x` for `G` (`m` rows) stored column by column, `stride` apart.
+#[inline(always)]
+fn add_product(cols: &[f64], stride: usize, m: usize, x: &[f64], out: &mut [f64]) {
+    for (col, &xk) in cols.chunks_exact(stride.max(1)).zip(x) {
         if xk == 0.0 {
             continue;
         }
-        for (o, c) in out.iter_mut().zip(col) {
+        for (o, c) in out.iter_mut().zip(&col[..m]) {
             *o += xk * c;
         }
     }
@@ -540,6 +614,58 @@ mod tests {
         }
         // Both outcomes were exercised.
         assert!(at_one > 0 && at_one < 400, "{at_one}");
+    }
+
+    /// Rows pushed past the room of their columns (which then move apart, twice) read back
+    /// as they went in, and fit as the same rows given room for all of them at once.
+    #[test]
+    fn rows_survive_the_columns_growing() {
+        let mut rng = crate::rng::SplitMix64::new(3);
+        let d = 5;
+        let mut grown = Rows::new(d);
+        let mut roomy = Rows::with_capacity(d, 300);
+        let mut pushed = Vec::new();
+        for _ in 0..300 {
+            let g: Vec<f64> = (0..d).map(|_| rng.unit() * 2.0 - 1.0).collect();
+            let w = 0.5 + rng.unit();
+            grown.push(&g, w);
+            roomy.push(&g, w);
+            pushed.push(g);
+        }
+        assert!(
+            grown.stride > 2 * 72,
+            "the columns grew twice: {}",
+            grown.stride
+        );
+        let mut back = vec![0.0; d];
+        for (r, g) in pushed.iter().enumerate() {
+            grown.row_into(r, &mut back);
+            assert_eq!(&back, g, "row {r}");
+        }
+        let a = fit(&grown, &vec![0.0; d], 1e-2).unwrap();
+        let b = fit(&roomy, &vec![0.0; d], 1e-2).unwrap();
+        assert_eq!(a.alpha, b.alpha);
+        assert_eq!(a.steps, b.steps);
+    }
+
+    /// The fit built for AVX2 gives the plain build's result to the last bit (the 10×10
+    /// learn's outcome hangs on rounding: a CPU must not change it).
+    #[test]
+    fn the_avx2_build_gives_the_same_bits() {
+        let mut rng = crate::rng::SplitMix64::new(5);
+        for case in 0..20 {
+            let d = 1 + rng.below(20) as usize;
+            let mut rows = Rows::new(d);
+            for _ in 0..(10 + rng.below(200)) {
+                let g: Vec<f64> = (0..d).map(|_| rng.unit() * 2.0 - 1.0).collect();
+                rows.push_offset(rng.unit() * 2.0 - 0.5, &g, 0.1 + rng.unit() * 1e3);
+            }
+            let start: Vec<f64> = (0..d).map(|_| rng.unit() - 0.5).collect();
+            let plain = fit_any(&rows, &start, 1e-6).unwrap();
+            let dispatched = fit(&rows, &start, 1e-6).unwrap();
+            assert_eq!(plain.alpha, dispatched.alpha, "case {case}");
+            assert_eq!(plain.steps, dispatched.steps, "case {case}");
+        }
     }
 
     /// A random over-determined set: the fit is a minimum — no coordinate nudge lowers the
