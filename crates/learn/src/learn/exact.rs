@@ -1091,6 +1091,7 @@ impl<'p, 'a> Learner<'p, 'a> {
         let cached = if margin {
             0
         } else {
+            rows_cache.reserve(rows.len());
             rows_cache.len().min(rows.len())
         };
         let mut scn: Vec<Option<Vec<f64>>> = vec![None; self.scenarios.len()];

@@ -92,10 +92,20 @@ impl Rows {
         self.b.push(b);
     }
 
-    /// Twice the room per column (the columns moved apart). Never a power of two: columns
-    /// 4 KiB apart would all fall into the same cache sets.
+    /// More room per column (the columns moved apart).
     fn grow(&mut self) {
-        let stride = (2 * self.stride).max(64) | 8;
+        self.reserve(self.stride + 64);
+    }
+
+    /// Room for at least `rows` rows per column; when it has to grow, for a quarter more
+    /// (the cuts of the next rounds).
+    pub fn reserve(&mut self, rows: usize) {
+        if rows <= self.stride {
+            return;
+        }
+        // Never a multiple of 512 rows: columns 4 KiB apart would all fall into the same
+        // cache sets.
+        let stride = (rows + rows / 4) | 8;
         let mut cols = vec![0.0; stride * self.d];
         if self.stride > 0 {
             for (to, from) in cols
@@ -107,6 +117,8 @@ impl Rows {
         }
         self.cols = cols;
         self.stride = stride;
+        self.w.reserve(rows.saturating_sub(self.w.len()));
+        self.b.reserve(rows.saturating_sub(self.b.len()));
     }
 
     /// No rows (the room stays).
