@@ -29,8 +29,36 @@ impl Outcome {
     }
 }
 
+/// Where this test process's runs write: `apprentice-sim-test-<pid>-<tag>` in the temporary
+/// directory.
+const OUT_PREFIX: &str = "apprentice-sim-test-";
+
+/// Removes the output directories of test processes that have ended. The runs are shared
+/// through a static, which is never dropped, so each process's directories outlive it; the
+/// next process clears them (those of live processes — tests running beside this one — stay).
+fn remove_stale_out_dirs() {
+    let Ok(entries) = std::fs::read_dir(std::env::temp_dir()) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(pid) = name
+            .to_str()
+            .and_then(|n| n.strip_prefix(OUT_PREFIX))
+            .and_then(|rest| rest.split('-').next())
+            .and_then(|pid| pid.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if pid != std::process::id() && !Path::new("/proc").join(pid.to_string()).exists() {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
+}
+
 fn out_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("apprentice-sim-test-{}-{tag}", std::process::id()));
+    remove_stale_out_dirs();
+    let d = std::env::temp_dir().join(format!("{OUT_PREFIX}{}-{tag}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
 }
@@ -456,8 +484,7 @@ fn the_well_formedness_check_can_fail() {
 
 #[test]
 fn an_unusable_output_directory_is_refused_naming_it() {
-    let file =
-        std::env::temp_dir().join(format!("apprentice-sim-test-{}-file", std::process::id()));
+    let file = std::env::temp_dir().join(format!("{OUT_PREFIX}{}-file", std::process::id()));
     std::fs::write(&file, "not a directory").unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_apprentice"))
         .args(["sim", "--out"])

@@ -9,13 +9,36 @@ use apprentice_learn::route::Route;
 use apprentice_learn::synth;
 use proptest::prelude::*;
 use std::ops::ControlFlow;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-fn tmp_dir(name: &str) -> PathBuf {
+/// A fresh temporary directory, removed with everything in it when dropped (also when the
+/// test fails).
+struct TmpDir(PathBuf);
+
+impl std::ops::Deref for TmpDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for TmpDir {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TmpDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn tmp_dir(name: &str) -> TmpDir {
     let d = std::env::temp_dir().join(format!("apprentice-model-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    TmpDir(d)
 }
 
 fn model(seed: u64) -> Model {
@@ -61,7 +84,6 @@ proptest! {
         // Nothing but the file is left behind.
         let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
         prop_assert_eq!(names.len(), 1);
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
@@ -151,5 +173,4 @@ fn saving_replaces_the_old_file_atomically() {
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
     let e = Model::load(&dir.join("missing.json")).unwrap_err();
     assert!(e.to_string().contains("missing.json"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
