@@ -70,7 +70,7 @@ pub struct Plan {
 }
 
 /// Optimal-policy planner for one reward, re-usable for any start and set of blocked cells.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Planner {
     grid: Grid,
     nbr: Vec<[u32; 4]>,
@@ -107,6 +107,98 @@ pub struct Planner {
     /// at every neighbour's move.
     feeders_at: Vec<u32>,
     feeders: Vec<u32>,
+}
+
+impl Clone for Planner {
+    fn clone(&self) -> Planner {
+        let mut p = Planner {
+            grid: self.grid,
+            nbr: Vec::new(),
+            rewards: RewardTable {
+                moves: Vec::new(),
+                stay: Vec::new(),
+            },
+            gamma: self.gamma,
+            goal: self.goal,
+            tol: self.tol,
+            base_v: Vec::new(),
+            base_pol: Vec::new(),
+            v: Vec::new(),
+            pol: Vec::new(),
+            blocked: Vec::new(),
+            open: Vec::new(),
+            voided: Vec::new(),
+            use_work: self.use_work,
+            state: Vec::new(),
+            stack: Vec::new(),
+            seen: Vec::new(),
+            seen_stamp: self.seen_stamp,
+            path: Vec::new(),
+            sweeps: self.sweeps,
+            active: Vec::new(),
+            tie: Vec::new(),
+            feeders_at: Vec::new(),
+            feeders: Vec::new(),
+        };
+        p.clone_from(self);
+        p
+    }
+
+    /// Into the buffers already there (a planner copied round after round allocates once).
+    fn clone_from(&mut self, source: &Planner) {
+        // Every field by name, so that a new one cannot be forgotten here.
+        let Planner {
+            grid,
+            nbr,
+            rewards,
+            gamma,
+            goal,
+            tol,
+            base_v,
+            base_pol,
+            v,
+            pol,
+            blocked,
+            open,
+            voided,
+            use_work,
+            state,
+            stack,
+            seen,
+            seen_stamp,
+            path,
+            sweeps,
+            active,
+            tie,
+            feeders_at,
+            feeders,
+        } = source;
+        self.grid = *grid;
+        self.nbr.clone_from(nbr);
+        self.rewards.moves.clone_from(&rewards.moves);
+        self.rewards.stay.clone_from(&rewards.stay);
+        self.gamma = *gamma;
+        self.goal = *goal;
+        self.tol = *tol;
+        self.base_v.clone_from(base_v);
+        self.base_pol.clone_from(base_pol);
+        self.v.clone_from(v);
+        self.pol.clone_from(pol);
+        self.blocked.clone_from(blocked);
+        self.open.clone_from(open);
+        self.voided.clone_from(voided);
+        self.use_work = *use_work;
+        self.state.clone_from(state);
+        self.stack.clone_from(stack);
+        self.seen.clone_from(seen);
+        self.seen_stamp = *seen_stamp;
+        self.path.clone_from(path);
+        self.sweeps = *sweeps;
+        self.active.clone_from(active);
+        self.tie.clone_from(tie);
+        self.feeders_at.clone_from(feeders_at);
+        self.feeders.clone_from(feeders);
+    }
 }
 
 impl Planner {
@@ -1036,6 +1128,47 @@ mod tests {
             assert_eq!(reused.policy(), fresh.policy(), "step {step}");
             for (u, w) in reused.values().iter().zip(fresh.values()) {
                 assert!((u - w).abs() <= 1e-9 * (1.0 + w.abs()), "step {step}");
+            }
+        }
+    }
+
+    /// A planner copied into another (of another grid, with its own history) answers every
+    /// re-plan as the original does, to the last bit: the learner's helper thread plans on
+    /// such a copy.
+    #[test]
+    fn a_copied_planner_answers_as_the_original() {
+        let g = Grid::unit(8, 6).unwrap();
+        let n = g.len();
+        let goal = Cell::new(7, 5);
+        let start = Cell::new(0, 0);
+        let mut original = Planner::new(g, RewardTable::from_cells(&lcg_rewards(n, 3)), 0.9, goal);
+        let _ = original.replan(start, &[Cell::new(3, 0)]);
+        let small = Grid::unit(3, 3).unwrap();
+        let mut copy = Planner::new(
+            small,
+            RewardTable::from_cells(&lcg_rewards(9, 4)),
+            0.5,
+            Cell::new(2, 2),
+        );
+        let _ = copy.replan(Cell::new(0, 0), &[Cell::new(1, 1)]);
+        copy.clone_from(&original);
+        let fresh = original.clone();
+        let hint: Vec<u8> = original.policy().to_vec();
+        for blocked in [Cell::new(2, 0), Cell::new(5, 3), Cell::new(7, 4)] {
+            for p in [&mut copy, &mut fresh.clone()] {
+                let want = original
+                    .replan_hinted(start, &[blocked], &hint)
+                    .unwrap()
+                    .path
+                    .to_vec();
+                let got = p
+                    .replan_hinted(start, &[blocked], &hint)
+                    .unwrap()
+                    .path
+                    .to_vec();
+                assert_eq!(got, want, "{blocked:?}");
+                assert_eq!(p.policy(), original.policy(), "{blocked:?}");
+                assert_eq!(p.values(), original.values(), "{blocked:?}");
             }
         }
     }

@@ -47,7 +47,9 @@
 //!
 //! The coefficients are stored scaled to `|α| ≤ 1` (a positive scale changes no policy).
 
+use super::blocked::{Scenario, Scenarios, Spare};
 use super::features::{Accumulator, Path, PathWalker, SparseVec, path_features};
+use super::helper::Helper;
 use super::target::JoinTargets;
 use super::{LearnError, Progress, Stage, Timer};
 use crate::basis::BasisKind;
@@ -58,6 +60,7 @@ use crate::reward::{RewardKind, RewardSpace, RewardTable};
 use crate::route::Route;
 use std::collections::HashMap;
 use std::ops::ControlFlow;
+use std::sync::Arc;
 
 /// The smallest margin (in reward units, with `|α| ≤ 1`) that counts as reproducing.
 pub const REALISABLE: f64 = 1e-6;
@@ -377,22 +380,6 @@ enum RowKind {
     DetourBack { scn: usize, pos: usize },
 }
 
-/// A blocked route step and the way round it that keeps the most of the route, as a virtual
-/// route from the start to the destination.
-struct Scenario {
-    blocked: usize,
-    /// Cell indices of the virtual route.
-    cells: Vec<usize>,
-    /// Position in `cells` of the route step where it rejoins (from there it is the route).
-    rejoin: usize,
-    /// Cells off the route before the rejoin.
-    detour_len: usize,
-    /// Route cells the way round keeps (the most any path can).
-    keeps: usize,
-    /// Route cells a blocked plan may lose beyond those and still count as going round well.
-    may_lose: usize,
-}
-
 pub(crate) struct Learner<'p, 'a> {
     pub problem: &'p Problem<'a>,
     pub planner: Planner,
@@ -406,7 +393,11 @@ pub(crate) struct Learner<'p, 'a> {
     /// The largest margin of the last order that reproduced (at `|α| ≤ 1`).
     last_margin: f64,
     /// Blocked-step scenarios checked for detours.
-    scenarios: Vec<Scenario>,
+    scenarios: Arc<Scenarios>,
+    /// The helper thread, if this learn holds it: half of each round's scenarios run there,
+    /// on the spare planner.
+    helper: Option<Helper>,
+    spare: Option<Box<Spare>>,
     /// Paths found to beat a virtual route: `(scenario, position of the cell, move, path)`.
     detour_paths: Vec<(usize, usize, Move, Path)>,
     /// Each scenario's blocked policy from the last round that planned it, where the next
@@ -468,7 +459,13 @@ impl<'p, 'a> Learner<'p, 'a> {
         let n = problem.grid.len();
         let table = RewardTable::from_cells(&vec![0.0; n]);
         let planner = Planner::new(*problem.grid, table, problem.gamma, problem.route.goal());
-        let scenarios = scenarios(problem);
+        let scenarios = Arc::new(Scenarios::new(
+            scenarios(problem),
+            *problem.grid,
+            problem.route.clone(),
+            problem.steps.clone(),
+            problem.nbr.clone(),
+        ));
         Learner {
             problem,
             planner,
@@ -480,6 +477,8 @@ impl<'p, 'a> Learner<'p, 'a> {
             last_margin: REALISABLE,
             scenario_hints: vec![Vec::new(); scenarios.len()],
             scenarios,
+            helper: Helper::claim(),
+            spare: None,
             detour_paths: Vec::new(),
             carry: None,
             tree_cache: Default::default(),
@@ -1347,66 +1346,25 @@ impl<'p, 'a> Learner<'p, 'a> {
     /// Adds the blocked-step scenarios to `b`: blocks each step in turn and sees where the
     /// plan leaves the virtual route.
     fn behaviour_blocked(&mut self, b: &mut Behaviour) {
-        let p = self.problem;
-        for (i, sc) in self.scenarios.iter().enumerate() {
-            let Some(blocked) = p.grid.cell(sc.blocked) else {
-                continue;
-            };
-            // The last round's solution of this scenario starts the solve: the reward moved
-            // little since, so few cells change their move (same optimum, fewer sweeps).
-            let Ok(plan) =
-                self.planner
-                    .replan_hinted(p.route.start(), &[blocked], &self.scenario_hints[i])
-            else {
-                continue;
-            };
-            let after = p
-                .route
-                .step_of_index(sc.cells[sc.rejoin])
-                .map_or(p.steps.len(), |j| j + 1);
-            let full = sc.cells.iter().chain(&p.steps[after..]).copied();
-            let mut deviation = None;
-            for (pos, (want, got)) in full.zip(plan.path.iter()).enumerate() {
-                if Some(want) != p.grid.index(*got) {
-                    // `pos ≥ 1`: both start at the route's start.
-                    deviation = plan.path[pos - 1].move_to(*got).map(|m| (pos - 1, m));
-                    break;
-                }
-            }
-            let (reached, last) = (plan.reached_goal, plan.path.len() - 1);
-            let kept = plan
-                .path
-                .iter()
-                .filter(|c| p.grid.index(**c).is_some_and(|i| p.route.contains_index(i)))
-                .count();
-            let loss = sc.keeps.saturating_sub(kept);
-            if loss > sc.may_lose {
+        let outcomes = self.scenarios.plan_all(
+            &mut self.planner,
+            &mut self.walker,
+            &mut self.scenario_hints,
+            self.helper.as_ref().map(|h| (h, &mut self.spare)),
+        );
+        for (i, o) in outcomes.into_iter().enumerate() {
+            let Some(o) = o else { continue };
+            if o.poor {
                 b.detours_poor += 1;
             }
-            let last_cell = plan.path[last];
-            if deviation.is_none() && !reached {
-                // It followed the virtual route and then turned back onto itself.
-                deviation = self.planner.next_move(last_cell).map(|m| (last, m));
-            }
-            if let Some((pos, m)) = deviation {
-                // The path the blocked policy drives from where the deviating move leads
-                // (taken now, while the planner holds this scenario's solution).
-                let path = sc
-                    .cells
-                    .get(pos)
-                    .or_else(|| p.steps.last())
-                    .map(|&x| p.nbr[x][m.index()])
-                    .filter(|&y| y != NONE)
-                    .map(|y| self.walker.walk(&p.nbr, self.planner.policy(), y as usize));
+            if let Some((pos, m, path)) = o.deviation {
                 b.deviations.push((i, pos, m, path));
             }
-            if !reached {
+            if !o.reached {
                 b.stuck += 1;
             }
-            self.scenario_hints[i].clear();
-            self.scenario_hints[i].extend_from_slice(self.planner.policy());
         }
-        let _ = self.planner.replan(p.route.start(), &[]);
+        let _ = self.planner.replan(self.problem.route.start(), &[]);
     }
 }
 

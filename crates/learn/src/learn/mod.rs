@@ -11,9 +11,11 @@
 //! is `Send`-friendly (no shared state; run it on a worker thread) and reports progress through
 //! a callback that may cancel.
 
+mod blocked;
 pub mod detour;
 pub mod exact;
 pub mod features;
+mod helper;
 pub mod hinge;
 pub mod paper;
 pub mod quality;
