@@ -1,6 +1,7 @@
 //! Runs the default learner on an L route and prints its LP work (for profiling):
 //! `learn_probe N REPS`; `TRACE=1` prints each stage with its time, `QUIET=1` only the min and
-//! median over the runs.
+//! median over the runs; `NO_HELPER=1` plans every scenario on the learn's own thread (for
+//! instruction counts: the helper thread polls while it waits).
 use apprentice_learn::grid::Grid;
 use apprentice_learn::learn::{LearnOptions, learn};
 use apprentice_learn::route::Route;
@@ -24,7 +25,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t = std::time::Instant::now();
         let trace = std::env::var_os("TRACE").is_some();
         let mut last = t.elapsed();
-        let l = learn(&g, &r, &LearnOptions::default(), &mut |p| {
+        let opts = LearnOptions {
+            helper_thread: std::env::var_os("NO_HELPER").is_none(),
+            ..LearnOptions::default()
+        };
+        let l = learn(&g, &r, &opts, &mut |p| {
             if trace {
                 let now = t.elapsed();
                 eprintln!(

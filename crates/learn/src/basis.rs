@@ -182,6 +182,36 @@ impl Basis {
         v
     }
 
+    /// `out[s] = Σ_k coeffs[k]·φ_k(s)` for every cell: [`Basis::eval`] at each cell, the same
+    /// sums in the same order (so the same bits), with the loops laid out for the tensor
+    /// basis instead of one closure call per term.
+    pub fn eval_into(&self, coeffs: &[f64], out: &mut [f64]) {
+        match self.kind {
+            BasisKind::Indicator => {
+                for (o, &c) in out.iter_mut().zip(coeffs) {
+                    // As `eval`: 0 + c·1.
+                    *o = 0.0 + c * 1.0;
+                }
+            }
+            BasisKind::Legendre => {
+                let (nx, dx, dy) = (self.nx as usize, self.dx, self.dy);
+                let coeffs = &coeffs[..dx * dy];
+                for (s, o) in out.iter_mut().enumerate().take(self.len) {
+                    let (c, r) = (s % nx, s / nx);
+                    let px = &self.px[c * dx..(c + 1) * dx];
+                    let py = &self.py[r * dy..(r + 1) * dy];
+                    let mut v = 0.0;
+                    for (&a, row) in px.iter().zip(coeffs.chunks_exact(dy)) {
+                        for (&b, &ck) in py.iter().zip(row) {
+                            v += ck * (a * b);
+                        }
+                    }
+                    *o = v;
+                }
+            }
+        }
+    }
+
     /// The surface at any point of the arena given in `[−1, 1]²` coordinates (Legendre only;
     /// for the indicator basis the caller evaluates cells). Used to draw smooth contours.
     pub fn eval_continuous(&self, coeffs: &[f64], xt: f64, yt: f64) -> Option<f64> {
@@ -205,6 +235,25 @@ impl Basis {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The surface at every cell at once is each cell's [`Basis::eval`], to the last bit.
+    #[test]
+    fn eval_into_is_eval_at_every_cell() {
+        let mut rng = crate::rng::SplitMix64::new(9);
+        let g = Grid::unit(7, 5).unwrap();
+        for basis in [
+            Basis::legendre(&g, 4),
+            Basis::legendre(&g, 6),
+            Basis::indicator(&g),
+        ] {
+            let coeffs: Vec<f64> = (0..basis.dim()).map(|_| rng.unit() * 2.0 - 1.0).collect();
+            let mut all = vec![f64::NAN; g.len()];
+            basis.eval_into(&coeffs, &mut all);
+            for (s, v) in all.iter().enumerate() {
+                assert_eq!(v.to_bits(), basis.eval(&coeffs, s).to_bits(), "cell {s}");
+            }
+        }
+    }
 
     /// Closed forms of the first Legendre polynomials.
     fn closed(k: usize, t: f64) -> f64 {

@@ -86,17 +86,22 @@ impl RewardSpace {
         let mut stay = vec![0.0; n];
         let mut moves = vec![0.0; 4 * n];
         let d = self.basis.dim();
-        for s in 0..n {
-            let base = self.basis.eval(&coeffs[..d], s);
-            stay[s] = base;
-            for a in Move::ALL {
-                moves[4 * s + a.index()] = match self.kind {
-                    RewardKind::Position => base,
-                    RewardKind::Directional => {
-                        let off = (1 + a.index()) * d;
-                        base + self.basis.eval(&coeffs[off..off + d], s)
+        self.basis.eval_into(&coeffs[..d], &mut stay);
+        match self.kind {
+            RewardKind::Position => {
+                for (m, &base) in moves.chunks_exact_mut(4).zip(&stay) {
+                    m.fill(base);
+                }
+            }
+            RewardKind::Directional => {
+                let mut part = vec![0.0; n];
+                for a in Move::ALL {
+                    let off = (1 + a.index()) * d;
+                    self.basis.eval_into(&coeffs[off..off + d], &mut part);
+                    for (s, (&base, &p)) in stay.iter().zip(&part).enumerate() {
+                        moves[4 * s + a.index()] = base + p;
                     }
-                };
+                }
             }
         }
         RewardTable { moves, stay }

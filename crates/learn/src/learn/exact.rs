@@ -395,8 +395,10 @@ pub(crate) struct Learner<'p, 'a> {
     /// Blocked-step scenarios checked for detours.
     scenarios: Arc<Scenarios>,
     /// The helper thread, if this learn holds it: half of each round's scenarios run there,
-    /// on the spare planner.
+    /// on the spare planner. Claimed at the first round that plans scenarios (a learn that
+    /// never shapes never starts it), unless `helper_wanted` is off.
     helper: Option<Helper>,
+    helper_wanted: bool,
     spare: Option<Box<Spare>>,
     /// Paths found to beat a virtual route: `(scenario, position of the cell, move, path)`.
     detour_paths: Vec<(usize, usize, Move, Path)>,
@@ -477,7 +479,8 @@ impl<'p, 'a> Learner<'p, 'a> {
             last_margin: REALISABLE,
             scenario_hints: vec![Vec::new(); scenarios.len()],
             scenarios,
-            helper: Helper::claim(),
+            helper: None,
+            helper_wanted: true,
             spare: None,
             detour_paths: Vec::new(),
             carry: None,
@@ -838,6 +841,14 @@ impl<'p, 'a> Learner<'p, 'a> {
             start = fit.alpha;
         }
         Ok(None)
+    }
+
+    /// Gives the helper thread back (to other learns), and plans every scenario here from
+    /// now on.
+    pub fn release_helper(&mut self) {
+        self.helper_wanted = false;
+        self.helper = None;
+        self.spare = None;
     }
 
     /// Multiplies every coefficient by `1 + 1e-7·u`, `u` uniform in `[−1, 1]`, when
@@ -1346,6 +1357,10 @@ impl<'p, 'a> Learner<'p, 'a> {
     /// Adds the blocked-step scenarios to `b`: blocks each step in turn and sees where the
     /// plan leaves the virtual route.
     fn behaviour_blocked(&mut self, b: &mut Behaviour) {
+        if self.helper.is_none() && self.helper_wanted {
+            // (Held by another learn: this one tries again next round.)
+            self.helper = Helper::claim();
+        }
         let outcomes = self.scenarios.plan_all(
             &mut self.planner,
             &mut self.walker,

@@ -15,7 +15,7 @@
 //! reproduce a route when the planner confirms its reward; the proof that an order cannot
 //! stays with the LP.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{Cholesky, DMatrix, DVector};
 
 /// Newton steps at most (each changes which rows miss; a few usually suffice).
 const MAX_STEPS: usize = 60;
@@ -225,6 +225,8 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     // and `b = −Σ w b_r g`, kept from step to step: a Newton step changes which rows miss
     // for a few rows only, so only those are added or taken out.
     let mut hess = vec![0.0; d * d];
+    // The matrix factorised at each step (`H` with the ridge), kept for the next.
+    let mut factor: Option<DMatrix<f64>> = None;
     let mut b = DVector::<f64>::zeros(d);
     let mut built = false;
     // Rows whose side of the hinge changes within the step, for the line search.
@@ -286,16 +288,16 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         }
         built = true;
         // Row-major upper triangle = column-major lower triangle, all the factorisation reads.
-        let h = DMatrix::from_column_slice(d, d, &hess);
-        // The Newton step `δ = −(H + λI)⁻¹∇` with `∇ = (H + λI)α − b` (the lower triangle of
-        // `h` is `H`). Where the factorisation fails (the active rows leave directions flat
-        // and λ is tiny), a ridge `μ` far below the rows' scale is added: the step stays a
-        // descent direction, and the line search is on the true objective.
-        let top = (0..d).map(|i| h[(i, i)]).fold(0.0_f64, f64::max);
+        // The Newton step `δ = −(H + λI)⁻¹∇` with `∇ = (H + λI)α − b` (`hess` read column
+        // by column holds `H` in its lower triangle). Where the factorisation fails (the
+        // active rows leave directions flat and λ is tiny), a ridge `μ` far below the rows'
+        // scale is added: the step stays a descent direction, and the line search is on the
+        // true objective.
+        let top = (0..d).map(|i| hess[i * d + i]).fold(0.0_f64, f64::max);
         let mut grad = -&b + lambda * &alpha;
         for j in 0..d {
             for i in j..d {
-                let hij = h[(i, j)];
+                let hij = hess[j * d + i];
                 grad[i] += hij * alpha[j];
                 if i != j {
                     grad[j] += hij * alpha[i];
@@ -304,18 +306,23 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         }
         let mut mu = 0.0;
         let chol = loop {
-            let mut hm = h.clone();
+            // The matrix of the last step's factorisation, refilled (no allocation).
+            let mut hm = factor.take().unwrap_or_else(|| DMatrix::zeros(d, d));
+            hm.as_mut_slice().copy_from_slice(&hess);
             for i in 0..d {
                 hm[(i, i)] += lambda + mu;
             }
-            match hm.cholesky() {
+            match Cholesky::new(hm) {
                 Some(c) => break c,
                 None if mu == 0.0 => mu = (RIDGE * top).max(f64::MIN_POSITIVE),
                 None if mu < top => mu *= 100.0,
                 None => return None,
             }
         };
-        let delta = -chol.solve(&grad);
+        let mut delta = grad;
+        chol.solve_mut(&mut delta);
+        delta.neg_mut();
+        factor = Some(chol.unpack_dirty());
         if !delta.iter().all(|x| x.is_finite()) {
             return None;
         }

@@ -124,6 +124,10 @@ pub struct LearnOptions {
     /// small, so a route's learn time and behaviour are judged over several seeds. Every
     /// result is still verified by planning. `None` everywhere else.
     pub perturb: Option<u64>,
+    /// Exact method: whether half of each shaping round's blocked-step scenarios may be
+    /// planned on a second thread (`helper`), when the machine has a second core and no other
+    /// learn of the process holds it. The result is the same either way, to the last bit.
+    pub helper_thread: bool,
     /// Used only to report how long learning took.
     pub clock: Clock,
 }
@@ -140,6 +144,7 @@ impl Default for LearnOptions {
             seed: 1,
             extra_orders: 3,
             perturb: None,
+            helper_thread: true,
             clock: monotonic,
         }
     }
@@ -463,6 +468,9 @@ fn search_orders(
 ) -> Result<Searched, LearnError> {
     let (grid, route) = (problem.grid, problem.route);
     let mut learner = exact::Learner::new(problem, timer, opts.perturb);
+    if !opts.helper_thread {
+        learner.release_helper();
+    }
     let mut tried = Vec::new();
     let mut rounds = 0;
     let mut last: Option<(Option<u32>, RewardSpace, exact::OrderResult)> = None;
