@@ -107,6 +107,11 @@ pub fn learn_options(c: &Config) -> LearnOptions {
         gamma: l.gamma,
         max_iterations: l.max_iterations,
         extra_orders: l.extra_orders,
+        // The learner's helper thread polls a core while a learn shapes. On a 2-core robot
+        // computer, the learn thread and a polling helper would leave the control thread
+        // (without SCHED_FIFO) waiting for a time slice: the daemon learns on one thread,
+        // a few percent slower, and the control loop keeps its core.
+        helper_thread: false,
         ..LearnOptions::default()
     }
 }
@@ -156,6 +161,7 @@ mod tests {
         more.learning.extra_orders = 5;
         assert_eq!(learn_options(&more).extra_orders, 5);
         assert_eq!(o.method, LearnMethod::Exact);
+        assert!(!o.helper_thread, "the daemon learns on one thread");
         assert!(unused_key_warnings(&c).is_empty());
     }
 
