@@ -150,7 +150,11 @@ impl Scenarios {
             mine[i] = true;
             out[i] = self.plan(i, planner, walker, &mut hints[i]);
         }
-        if let Some(pending) = pending {
+        // If this thread planned them all (the helper had no core to run on meanwhile), its
+        // job finds nothing left: it is not waited for (its copy of the planner is dropped
+        // there, and the next round makes another).
+        let all_mine = mine.iter().all(|&m| m);
+        if let Some(pending) = pending.filter(|_| !all_mine) {
             match pending.wait() {
                 Some(mut back) => {
                     for (i, o) in back.done.drain(..) {
