@@ -420,8 +420,16 @@ pub(crate) struct Learner<'p, 'a> {
     jitter: Option<crate::rng::SplitMix64>,
 }
 
-/// A space's key (Legendre degrees, dimension) and its [`tree_features`].
-type TreeCache = (((usize, usize), usize), Vec<f64>);
+/// What the rows of a space are summed from, computed once per space: the target paths'
+/// features ([`tree_features`]) and, as rows first need them, each scenario's virtual route's
+/// ([`scenario_features`]).
+#[derive(Default)]
+struct TreeCache {
+    /// The space's Legendre degrees and dimension.
+    key: ((usize, usize), usize),
+    tree: Vec<f64>,
+    scenarios: Vec<Option<Vec<f64>>>,
+}
 
 /// Coefficients of a Legendre reward space, to embed into a larger one.
 #[derive(Clone, Debug)]
@@ -1085,15 +1093,23 @@ impl<'p, 'a> Learner<'p, 'a> {
     ) {
         let p = self.problem;
         let d = space.dim();
-        // The target paths' features depend only on the space: computed once per order.
+        // The target paths' and virtual routes' features depend only on the space: computed
+        // once per order.
         let mut cache = self.tree_cache.borrow_mut();
-        if cache.0 != (space.basis().degrees(), space.dim()) || cache.1.is_empty() {
-            *cache = (
-                (space.basis().degrees(), space.dim()),
-                tree_features(p, space),
-            );
+        let key = (space.basis().degrees(), space.dim());
+        if cache.key != key || cache.tree.is_empty() {
+            *cache = TreeCache {
+                key,
+                tree: tree_features(p, space),
+                scenarios: vec![None; self.scenarios.len()],
+            };
         }
-        let tree: &[f64] = &cache.1;
+        let TreeCache {
+            tree,
+            scenarios: scn,
+            ..
+        } = &mut *cache;
+        let tree: &[f64] = tree;
         let mut rows_cache = self.row_cache.borrow_mut();
         if rows_cache.dim() != d {
             *rows_cache = super::hinge::Rows::new(d);
@@ -1104,7 +1120,6 @@ impl<'p, 'a> Learner<'p, 'a> {
             rows_cache.reserve(rows.len());
             rows_cache.len().min(rows.len())
         };
-        let mut scn: Vec<Option<Vec<f64>>> = vec![None; self.scenarios.len()];
         let mut g = vec![0.0; d];
         let gamma = p.gamma;
         for row in &rows[cached..] {
@@ -1119,8 +1134,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             }
             match (&row.path, row.kind) {
                 (_, RowKind::DetourBack { scn: i, pos }) => {
-                    let f =
-                        scenario_features(p, space, &self.scenarios, &mut scn, tree, i, pos - 1);
+                    let f = scenario_features(p, space, &self.scenarios, scn, tree, i, pos - 1);
                     axpy(&mut g, gamma, f);
                 }
                 (None, _) => axpy(&mut g, gamma, &tree[c.target * d..(c.target + 1) * d]),
@@ -1128,10 +1142,10 @@ impl<'p, 'a> Learner<'p, 'a> {
             }
             let via = match row.kind {
                 RowKind::Detour { scn: i, pos } => {
-                    scenario_features(p, space, &self.scenarios, &mut scn, tree, i, pos)
+                    scenario_features(p, space, &self.scenarios, scn, tree, i, pos)
                 }
                 RowKind::DetourBack { scn: i, pos } => {
-                    scenario_features(p, space, &self.scenarios, &mut scn, tree, i, pos + 1)
+                    scenario_features(p, space, &self.scenarios, scn, tree, i, pos + 1)
                 }
                 _ => &tree[c.via * d..(c.via + 1) * d],
             };
