@@ -96,8 +96,8 @@ impl Scenarios {
     /// Plans every scenario on `planner`'s reward, each starting from its `hints` entry
     /// (the last round's blocked policy), which then holds this round's. With `helper`, the
     /// helper thread plans them too, on a copy of the planner: each side takes the next
-    /// scenario not yet taken (see [`take`]). `None` for a scenario
-    /// that cannot be planned (its hint then stays as it was).
+    /// scenario not yet taken (see [`take`]). `None` for a scenario that cannot be planned
+    /// (its hint then stays as it was).
     pub(super) fn plan_all(
         self: &Arc<Self>,
         planner: &mut Planner,
@@ -116,18 +116,20 @@ impl Scenarios {
             let (set, next) = (Arc::clone(self), Arc::clone(&next));
             // The copy of the planner and the hints go to the helper in the buffers of the
             // last round, and come back with the outcomes.
-            let kept = spare.as_mut().and_then(|s| s.take());
-            let mut mine = kept.unwrap_or_else(|| {
-                Box::new(Spare {
+            let mut theirs = match spare.as_mut().and_then(|s| s.take()) {
+                Some(mut kept) => {
+                    kept.planner.clone_from(planner);
+                    kept
+                }
+                None => Box::new(Spare {
                     planner: planner.clone(),
                     walker: PathWalker::new(set.grid.len()),
                     hints: Vec::new(),
                     done: Vec::new(),
-                })
-            });
-            mine.planner.clone_from(planner);
-            mine.hints.resize_with(n, Vec::new);
-            for (to, from) in mine.hints.iter_mut().zip(hints.iter()) {
+                }),
+            };
+            theirs.hints.resize_with(n, Vec::new);
+            for (to, from) in theirs.hints.iter_mut().zip(hints.iter()) {
                 to.clone_from(from);
             }
             h.run(move || {
@@ -136,13 +138,13 @@ impl Scenarios {
                     walker,
                     hints,
                     done,
-                } = &mut *mine;
+                } = &mut *theirs;
                 done.clear();
                 while let Some(i) = take(&next, n) {
                     let o = set.plan(i, planner, walker, &mut hints[i]);
                     done.push((i, o));
                 }
-                mine
+                theirs
             })
         });
         let mut mine = vec![false; n];
