@@ -121,13 +121,6 @@ impl Rows {
         self.b.reserve(rows.saturating_sub(self.b.len()));
     }
 
-    /// No rows (the room stays).
-    pub fn clear(&mut self) {
-        self.m = 0;
-        self.w.clear();
-        self.b.clear();
-    }
-
     /// The coefficients of the basis the rows are over.
     pub fn dim(&self) -> usize {
         self.d

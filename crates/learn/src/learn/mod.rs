@@ -8,8 +8,9 @@
 //!   baseline of its timing figure, weaknesses included.
 //!
 //! [`learn`] takes its clock as an input (for the timings it reports only), never panics,
-//! is `Send`-friendly (no shared state; run it on a worker thread) and reports progress through
-//! a callback that may cancel.
+//! can run on any thread, and reports progress through a callback that may cancel. The only
+//! state it shares is the process's one helper thread (see [`LearnOptions::helper_thread`]),
+//! held by one learn at a time; learns running side by side give the same results as alone.
 
 mod blocked;
 pub mod detour;
