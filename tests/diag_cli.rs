@@ -103,6 +103,37 @@ fn ctl_prints_the_answer_as_json_with_documented_exit_codes() {
     );
 }
 
+/// `ctl status` shows a snapshot published after its question was answered, not the one the
+/// daemon retained from before: with a slow status rate, the mode just changed by
+/// `load-model` (teaching → ready) is the one shown, not the retained "teaching".
+#[test]
+fn ctl_status_reflects_the_requests_answered_before_it() {
+    let d = FakeDaemon::start(
+        IpcSettings::isolated("ctlfresh"),
+        FakeOptions {
+            status_period: Some(Duration::from_millis(300)),
+            ..FakeOptions::default()
+        },
+    );
+    let s = &d.settings;
+    let dir = std::env::temp_dir().join(format!("apprentice-ctlfresh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("m.json");
+    std::fs::write(&model, "{}").unwrap();
+    for _ in 0..3 {
+        let (out, _) = run(s, &["ctl", "teach"]);
+        assert_eq!(code(&out), 0);
+        // The daemon publishes the teaching mode, then loading a model makes it ready.
+        std::thread::sleep(Duration::from_millis(350));
+        let (out, _) = run(s, &["ctl", "load-model", model.to_str().unwrap()]);
+        assert_eq!(code(&out), 0);
+        let (out, j) = run(s, &["ctl", "status"]);
+        assert_eq!(code(&out), 0);
+        assert_eq!(j["status"]["mode"], "ready", "{j}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn ctl_bad_arguments_exit_2_without_contacting_anyone() {
     let settings = IpcSettings::isolated("ctlargs");

@@ -171,14 +171,44 @@ fn exchange(
 ) -> Result<(Response, Option<apprentice::diag::Status>), DiagError> {
     let node = ClientNode::new(settings, "apprentice-ctl")?;
     let control = node.control(timeout)?;
+    // `status` shows a snapshot published after the daemon answered, so that it reflects
+    // every request answered before (a `load-model` just now). Subscribed before asking; once
+    // the answer is in, what arrived is dropped, and of what comes next the newest of the
+    // first two snapshots is shown: the retained one (published before the question) may
+    // still come first, as the daemon hands it over only at its next turn. At most two status
+    // periods.
+    let mut watcher = match request {
+        Request::Status => Some(node.watch(timeout)?),
+        _ => None,
+    };
     let response = control.request(request, timeout)?;
-    let status = if matches!(request, Request::Status) {
-        let mut watcher = node.watch(timeout)?;
-        watcher.wait_status(timeout).ok()
-    } else {
-        None
+    let status = match watcher.as_mut() {
+        Some(w) => fresh_status(w, timeout)?,
+        None => None,
     };
     Ok((response, status))
+}
+
+/// See [`exchange`]: the newer of the first two snapshots after what has arrived so far (or the
+/// only one, if `timeout` passes first; `None` if none comes).
+fn fresh_status(
+    w: &mut apprentice::diag::Watcher,
+    timeout: Duration,
+) -> Result<Option<apprentice::diag::Status>, DiagError> {
+    w.statuses()?;
+    let start = std::time::Instant::now();
+    let mut seen: Vec<apprentice::diag::Status> = Vec::new();
+    while start.elapsed() < timeout {
+        seen.extend(w.statuses()?);
+        let first = seen.first().map(|s| s.seq);
+        if let Some(newest) = seen.iter().max_by_key(|s| s.seq)
+            && first.is_some_and(|f| newest.seq != f)
+        {
+            return Ok(Some(*newest));
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    Ok(seen.into_iter().max_by_key(|s| s.seq))
 }
 
 fn bad_input(message: &str) -> ExitCode {
