@@ -221,12 +221,16 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     // The matrix factorised at each step (`H` with the ridge), kept for the next.
     let mut factor: Option<DMatrix<f64>> = None;
     let mut b = DVector::<f64>::zeros(d);
+    // The gradient, then (solved in place) the Newton step.
+    let mut delta = DVector::<f64>::zeros(d);
     let mut built = false;
     // Rows whose side of the hinge changes within the step, for the line search.
-    let mut switching: Vec<usize> = Vec::with_capacity(m);
+    let mut switching = vec![0_usize; m];
+    // Rows active throughout the step.
+    let mut on_rows = vec![0_usize; m];
     let mut breaks: Vec<(f64, usize)> = Vec::with_capacity(m);
     // Rows whose side of the hinge changed since the normal equations were summed.
-    let mut flips: Vec<usize> = Vec::with_capacity(m);
+    let mut flips = vec![0_usize; m];
     let mut steps = 0;
     let mut full = false;
     // Large bases (high orders, where the shaping rarely settles anyway and the LPs take
@@ -246,15 +250,16 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
             z.copy_from_slice(&rows.b);
             rows.add_product(alpha.as_slice(), &mut z);
         }
-        flips.clear();
+        // Each row is written at the end of the list, which grows only if the row flipped:
+        // no branch in the loop.
+        let mut changed = 0;
         for (r, (&zr, &act)) in z.iter().zip(&active).enumerate() {
             let on = zr > 0.0;
-            if on != act {
-                flips.push(r);
-            }
+            flips[changed] = r;
+            changed += usize::from(on != act);
             on_count += usize::from(on);
         }
-        let changed = flips.len();
+        let flips = &flips[..changed];
         if changed == 0 && full {
             // The last step was a full one onto the minimiser of this very active set.
             break;
@@ -266,14 +271,14 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         if rebuild {
             hess.fill(0.0);
             b.fill(0.0);
-            for &r in &flips {
+            for &r in flips {
                 active[r] = !active[r];
             }
             for r in (0..m).filter(|&r| active[r]) {
                 accumulate(&mut hess, b.as_mut_slice(), rows, r, 1.0, &mut g);
             }
         } else {
-            for &r in &flips {
+            for &r in flips {
                 let sign = if active[r] { -1.0 } else { 1.0 };
                 active[r] = !active[r];
                 accumulate(&mut hess, b.as_mut_slice(), rows, r, sign, &mut g);
@@ -287,7 +292,10 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         // scale is added: the step stays a descent direction, and the line search is on the
         // true objective.
         let top = (0..d).map(|i| hess[i * d + i]).fold(0.0_f64, f64::max);
-        let mut grad = -&b + lambda * &alpha;
+        let grad = &mut delta;
+        for ((gi, &bi), &ai) in grad.iter_mut().zip(b.iter()).zip(alpha.iter()) {
+            *gi = -bi + lambda * ai;
+        }
         for j in 0..d {
             for i in j..d {
                 let hij = hess[j * d + i];
@@ -312,7 +320,6 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
                 None => return None,
             }
         };
-        let mut delta = grad;
         chol.solve_mut(&mut delta);
         delta.neg_mut();
         factor = Some(chol.unpack_dirty());
@@ -325,26 +332,32 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         let dd = delta.dot(&delta);
         let (mut c1, mut c2) = (lambda * ad, lambda * dd);
         let (mut f_const, mut f_lin, mut f_quad) = (0.0, 0.0, 0.0);
-        switching.clear();
         slope.fill(0.0);
         rows.add_product(delta.as_slice(), &mut slope);
-        for (r, ((&zr, &sl), &w)) in z.iter().zip(&slope).zip(&rows.w).enumerate() {
+        // Sorted without branches (which side a row is on is no pattern a predictor learns):
+        // the rows active throughout, then those that switch, each in row order.
+        let (mut n_on, mut n_sw) = (0, 0);
+        for (r, (&zr, &sl)) in z.iter().zip(&slope).enumerate() {
             let (at0, at1) = (zr > 0.0, zr + sl > 0.0);
-            if at0 && at1 {
-                c1 += w * zr * sl;
-                c2 += w * sl * sl;
-                f_const += w * zr * zr;
-                f_lin += 2.0 * w * zr * sl;
-                f_quad += w * sl * sl;
-            } else if at0 || at1 {
-                switching.push(r);
-            }
+            on_rows[n_on] = r;
+            n_on += usize::from(at0 & at1);
+            switching[n_sw] = r;
+            n_sw += usize::from(at0 ^ at1);
         }
-        let tau = line_search(&z, &slope, &rows.w, &switching, (c1, c2), &mut breaks);
+        for &r in &on_rows[..n_on] {
+            let (zr, sl, w) = (z[r], slope[r], rows.w[r]);
+            c1 += w * zr * sl;
+            c2 += w * sl * sl;
+            f_const += w * zr * zr;
+            f_lin += 2.0 * w * zr * sl;
+            f_quad += w * sl * sl;
+        }
+        let switching = &switching[..n_sw];
+        let tau = line_search(&z, &slope, &rows.w, switching, (c1, c2), &mut breaks);
         // The objective before and after the step.
         let objective_at = |t: f64| -> f64 {
             let mut f = f_const + t * f_lin + t * t * f_quad;
-            for &r in &switching {
+            for &r in switching {
                 let zr = z[r] + t * slope[r];
                 if zr > 0.0 {
                     f += rows.w[r] * zr * zr;
@@ -353,7 +366,9 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
             f + lambda * (alpha.dot(&alpha) + 2.0 * t * ad + t * t * dd)
         };
         let (f0, f1) = (objective_at(0.0), objective_at(tau));
-        alpha += tau * &delta;
+        for (a, &dl) in alpha.iter_mut().zip(delta.iter()) {
+            *a += tau * dl;
+        }
         for (zr, sl) in z.iter_mut().zip(&slope) {
             *zr += tau * sl;
         }
