@@ -266,7 +266,7 @@ pub struct OrderResult {
     pub coeffs: Vec<f64>,
     /// The reward is shaped for off-route behaviour.
     pub shaped: bool,
-    /// The chosen reward is [`Behaviour::good`]: every cell arrives and joins quickly, every
+    /// The chosen reward behaves well (`Behaviour::good`): every cell arrives and joins quickly, every
     /// blocked step checked is gone round keeping (nearly) the most of the route.
     pub detours_keep_route: bool,
     /// LPs solved at this order.
