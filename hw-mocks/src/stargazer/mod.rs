@@ -64,12 +64,12 @@ pub struct Mount {
 /// Which of the three result formats the simulated firmware speaks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum ResultFormat {
-    /// Single-ID firmware 2.x: `~^I<id>|±angle|±x|±y|z``.
+    /// Single-ID firmware 2.x: `` ~^I<id>|±angle|±x|±y|z` ``.
     #[default]
     ModeLetter,
-    /// Multi-ID firmware: `~^1<id>|…`` or, with two landmarks in view, `~^2<id>|…|<id2>|…``.
+    /// Multi-ID firmware: `` ~^1<id>|…` `` or, with two landmarks in view, `` ~^2<id>|…|<id2>|…` ``.
     Count,
-    /// The oldest documentation: `~^I±angle|±x|±y|<id>`` (no z).
+    /// The oldest documentation: `` ~^I±angle|±x|±y|<id>` `` (no z).
     IdLast,
 }
 
