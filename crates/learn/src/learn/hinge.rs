@@ -334,8 +334,9 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         let (mut f_const, mut f_lin, mut f_quad) = (0.0, 0.0, 0.0);
         slope.fill(0.0);
         rows.add_product(delta.as_slice(), &mut slope);
-        // Sorted without branches (which side a row is on is no pattern a predictor learns):
-        // the rows active throughout, then those that switch, each in row order.
+        // Two lists, each in row order, filled without branches (which side of the hinge a
+        // row is on is no pattern a branch predictor learns): the rows active throughout the
+        // step, and those that switch side within it. The sums then run over the first.
         let (mut n_on, mut n_sw) = (0, 0);
         for (r, (&zr, &sl)) in z.iter().zip(&slope).enumerate() {
             let (at0, at1) = (zr > 0.0, zr + sl > 0.0);
