@@ -54,7 +54,7 @@ pub struct Args {
     #[arg(long, allow_hyphen_values = true)]
     gamma: Option<f64>,
     /// Orders above the lowest reproducing one that `auto` may try for better behaviour off
-    /// the route (0: always the lowest; default 3).
+    /// the route (0: always the lowest; default 4).
     #[arg(long)]
     extra_orders: Option<u32>,
     /// The paper's method: iterations per order before giving up.

@@ -275,7 +275,7 @@ impl Default for LearningConfig {
             basis: Basis::Legendre,
             order: Order::Auto,
             max_order: 8,
-            extra_orders: 3,
+            extra_orders: 4,
             method: Method::Exact,
             max_iterations: 200,
         }

@@ -156,7 +156,7 @@ mod tests {
         assert_eq!((g.nx(), g.ny()), (10, 10));
         let o = learn_options(&c);
         assert_eq!(o.order, OrderChoice::Auto { max: Some(8) });
-        assert_eq!(o.extra_orders, 3);
+        assert_eq!(o.extra_orders, 4);
         let mut more = c.clone();
         more.learning.extra_orders = 5;
         assert_eq!(learn_options(&more).extra_orders, 5);

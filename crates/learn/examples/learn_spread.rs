@@ -4,8 +4,8 @@
 //! the taught cells lost round each blocked inner route cell (beyond the best way round) and
 //! the blocked cells whose plan never arrives; the last line sums the means over the routes.
 //! One run of one route says little: changes below any solver's tolerance move the shaping's
-//! discrete choices (docs/learning.md, "How much a learn hangs on rounding"). `BIG=1`, `MORE=1`
-//! and `ONLY=name` as in `learn_set`.
+//! discrete choices (docs/learning.md, "How much a learn hangs on rounding"). `BIG=1`, `MORE=1`,
+//! `ONLY=name` and `EXTRA=n` as in `learn_set`.
 use apprentice_learn::learn::{LearnOptions, learn};
 use apprentice_learn::route::Route;
 use std::collections::BTreeSet;
@@ -35,6 +35,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .and_then(|s| s.parse().ok())
         .unwrap_or(6);
     let only = std::env::var("ONLY").ok();
+    // `EXTRA=n`: orders above the lowest that may be tried (`--extra-orders`).
+    let extra: Option<u32> = std::env::var("EXTRA").ok().and_then(|o| o.parse().ok());
     let routes = route_set::routes(
         std::env::var_os("BIG").is_some(),
         std::env::var_os("MORE").is_some(),
@@ -48,10 +50,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut runs = Vec::new();
         let mut off_route = 0;
         for perturb in std::iter::once(None).chain((1..=seeds).map(Some)) {
-            let opts = LearnOptions {
+            let mut opts = LearnOptions {
                 perturb,
                 ..LearnOptions::default()
             };
+            if let Some(n) = extra {
+                opts.extra_orders = n;
+            }
             let t = std::time::Instant::now();
             let l = learn(&g, &route, &opts, &mut |_| ControlFlow::Continue(()))?;
             let ms = t.elapsed().as_secs_f64() * 1e3;

@@ -143,7 +143,7 @@ impl Default for LearnOptions {
             gamma: 0.9,
             max_iterations: 200,
             seed: 1,
-            extra_orders: 3,
+            extra_orders: 4,
             perturb: None,
             helper_thread: true,
             clock: monotonic,
