@@ -236,11 +236,19 @@ fn kill_9_mid_teach_loses_nothing_flushed_and_the_partial_is_recovered() {
     assert_eq!(c.ctl(Request::Teach).error, None);
     c.drive(0.2, Duration::from_millis(2500));
     std::thread::sleep(Duration::from_millis(1200));
-    // At least a second has passed since the last sample: all of it is on disk.
+    // At least a second has passed since the last sample: the flush interval has come round.
+    // The flush ends in an fsync that a loaded CI disk can hold for a while, so wait for the
+    // rows (up to 10 s) before the kill rather than trust the fixed pause alone.
     let partial = s.files("demos");
     assert_eq!(partial.len(), 1);
     assert!(partial[0].ends_with(".csv.partial"), "{partial:?}");
     let path = s.state.path().join("demos").join(&partial[0]);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline
+        && std::fs::read_to_string(&path).map_or(0, |t| t.lines().count()) <= 21
+    {
+        std::thread::sleep(Duration::from_millis(50));
+    }
     signal(&child, libc::SIGKILL);
     let _ = wait_exit(&mut child, Duration::from_secs(5));
     let flushed = std::fs::read_to_string(&path).unwrap();

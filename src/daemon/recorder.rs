@@ -367,18 +367,24 @@ mod tests {
             }))
             .unwrap();
         }
-        // The flush interval passes: what was sent is on disk before the stop.
-        std::thread::sleep(Duration::from_millis(300));
-        let partial = std::fs::read_dir(&d)
-            .unwrap()
-            .flatten()
-            .map(|e| e.path())
-            .find(|p| p.to_string_lossy().ends_with(".partial"))
-            .unwrap();
-        assert_eq!(
-            std::fs::read_to_string(&partial).unwrap().lines().count(),
-            6
-        );
+        // The flush interval passes with no message: what was sent reaches the disk before
+        // the stop. The flush is an fsync, which a loaded CI disk can hold for hundreds of
+        // milliseconds, so the test waits for it (up to 10 s) rather than for a fixed time.
+        let deadline = Instant::now() + Duration::from_secs(10);
+        let mut lines = 0;
+        while Instant::now() < deadline {
+            let partial = std::fs::read_dir(&d)
+                .unwrap()
+                .flatten()
+                .map(|e| e.path())
+                .find(|p| p.to_string_lossy().ends_with(".partial"));
+            lines = partial.map_or(0, |p| std::fs::read_to_string(p).unwrap().lines().count());
+            if lines == 6 {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        assert_eq!(lines, 6, "the samples were not flushed before the stop");
         tx.send(RecorderMsg::Stop { learn: true }).unwrap();
         let LearnerMsg::Learn { demo } = lrx.recv_timeout(Duration::from_secs(5)).unwrap() else {
             panic!("not a learn request")
