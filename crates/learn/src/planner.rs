@@ -554,13 +554,13 @@ impl Planner {
                 self.pol[s] = self.best_action(s).0;
             }
         }
-        for s in 0..self.grid.len() {
-            if self.blocked[s] {
-                // A blocked cell has no move; its value is that of staying (never read by a
-                // plan: every move into it is voided).
-                self.pol[s] = NO_ACTION;
-                self.v[s] = self.rewards.stay[s] / (1.0 - self.gamma);
-            }
+        // `voided` lists the blocked cells: no pass over the whole grid.
+        for &b in &self.voided {
+            let s = b as usize;
+            // A blocked cell has no move; its value is that of staying (never read by a
+            // plan: every move into it is voided).
+            self.pol[s] = NO_ACTION;
+            self.v[s] = self.rewards.stay[s] / (1.0 - self.gamma);
         }
         self.iterate();
     }

@@ -731,7 +731,7 @@ impl<'p, 'a> Learner<'p, 'a> {
                 weight[s] *= IMPROPER_WEIGHT;
             }
             for &(s, m) in &behaviour.astray {
-                let Some(c) = soft_conditions(p, s, Some(m)).pop() else {
+                let Some(c) = soft_conditions(p, s, Some(m)).next() else {
                     continue;
                 };
                 let path = self.walker.walk(&p.nbr, self.planner.policy(), c.target);
@@ -1733,29 +1733,32 @@ fn route_conditions(p: &Problem) -> Vec<Condition> {
 }
 
 /// The shaping conditions of off-route cell `s`: its target beats each move that does not
-/// bring it closer (`only`: just that move).
-fn soft_conditions(p: &Problem, s: usize, only: Option<Move>) -> Vec<Condition> {
-    let mut out = Vec::new();
-    let (Some(best), Some(via)) = (Move::from_index(p.tree[s] as usize), p.succ(s)) else {
-        return out;
-    };
-    for m in Move::ALL {
+/// bring it closer (`only`: just that move). An iterator, not a list: it is asked for every
+/// off-route cell in every order, and a list each time was a fifth of a learn's allocations.
+fn soft_conditions<'p>(
+    p: &'p Problem<'_>,
+    s: usize,
+    only: Option<Move>,
+) -> impl Iterator<Item = Condition> + 'p {
+    let tree = Move::from_index(p.tree[s] as usize).zip(p.succ(s));
+    Move::ALL.into_iter().filter_map(move |m| {
+        let (best, via) = tree?;
         let t = p.nbr[s][m.index()];
-        if m == best || t == NONE || p.targets.dist[t as usize] < p.targets.dist[s] {
-            continue;
+        if m == best
+            || t == NONE
+            || p.targets.dist[t as usize] < p.targets.dist[s]
+            || only.is_some_and(|o| o != m)
+        {
+            return None;
         }
-        if only.is_some_and(|o| o != m) {
-            continue;
-        }
-        out.push(Condition {
+        Some(Condition {
             s,
             best,
             via,
             alt: m,
             target: t as usize,
-        });
-    }
-    out
+        })
+    })
 }
 
 /// The blocked-step scenarios: every step strictly between start and destination that can be

@@ -69,7 +69,12 @@ impl Accumulator {
     /// Takes the accumulated vector (entries below `1e-14` in magnitude dropped) and resets.
     pub fn take(&mut self) -> SparseVec {
         self.touched.sort_unstable();
-        let mut out = SparseVec::default();
+        // Sized once: grown by pushing, the two lists were a fifth of a learn's allocations.
+        let n = self.touched.len();
+        let mut out = SparseVec {
+            idx: Vec::with_capacity(n),
+            val: Vec::with_capacity(n),
+        };
         for &k in &self.touched {
             let v = self.dense[k as usize];
             if v.abs() > 1e-14 {

@@ -171,8 +171,15 @@ impl Rows {
     }
 
     /// `out += G·x` (`out`: one entry per row).
+    #[inline(always)]
     fn add_product(&self, x: &[f64], out: &mut [f64]) {
         add_product(&self.cols, self.stride, self.m, x, out);
+    }
+
+    /// `out = G·x` (`out`: one entry per row).
+    #[inline(always)]
+    fn set_product(&self, x: &[f64], out: &mut [f64]) {
+        set_product(&self.cols, self.stride, self.m, x, out);
     }
 }
 
@@ -332,8 +339,7 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         let dd = delta.dot(&delta);
         let (mut c1, mut c2) = (lambda * ad, lambda * dd);
         let (mut f_const, mut f_lin, mut f_quad) = (0.0, 0.0, 0.0);
-        slope.fill(0.0);
-        rows.add_product(delta.as_slice(), &mut slope);
+        rows.set_product(delta.as_slice(), &mut slope);
         // Two lists, each in row order, filled without branches (which side of the hinge a
         // row is on is no pattern a branch predictor learns): the rows active throughout the
         // step, and those that switch side within it. The sums then run over the first.
@@ -503,6 +509,23 @@ fn accumulate(hess: &mut [f64], b: &mut [f64], rows: &Rows, r: usize, sign: f64,
             *h += wi * gj;
         }
     }
+}
+
+/// `out = G·x`, summed exactly as `out = 0` and then [`add_product`] would (`0 + x_k g_k` on
+/// the first column is not folded to `x_k g_k`: the bits stay the same, down to the sign of a
+/// zero), without the pass that zeroes `out` first.
+#[inline(always)]
+fn set_product(cols: &[f64], stride: usize, m: usize, x: &[f64], out: &mut [f64]) {
+    let stride = stride.max(1);
+    let Some(k0) = x.iter().position(|&xk| xk != 0.0) else {
+        out.fill(0.0);
+        return;
+    };
+    let (x0, first) = (x[k0], &cols[k0 * stride..k0 * stride + m]);
+    for (o, c) in out.iter_mut().zip(first) {
+        *o = 0.0 + x0 * c;
+    }
+    add_product(&cols[(k0 + 1) * stride..], stride, m, &x[k0 + 1..], out);
 }
 
 /// `out += G·x` for `G` (`m` rows) stored column by column, `stride` apart.
@@ -693,6 +716,41 @@ mod tests {
             let dispatched = fit(&rows, &start, 1e-6).unwrap();
             assert_eq!(plain.alpha, dispatched.alpha, "case {case}");
             assert_eq!(plain.steps, dispatched.steps, "case {case}");
+        }
+    }
+
+    /// `set_product` gives what zeroing and `add_product` give, to the bit (the sign of a
+    /// zero too), with leading zero coefficients, all of them zero, and negative zeros in `G`.
+    #[test]
+    fn set_product_is_zeroing_then_adding_to_the_bit() {
+        let mut rng = crate::rng::SplitMix64::new(11);
+        for case in 0..40 {
+            let d = 1 + rng.below(12) as usize;
+            let mut rows = Rows::new(d);
+            for _ in 0..(1 + rng.below(70)) {
+                let g: Vec<f64> = (0..d)
+                    .map(|_| match rng.below(5) {
+                        0 => -0.0,
+                        1 => 0.0,
+                        _ => rng.unit() * 2.0 - 1.0,
+                    })
+                    .collect();
+                rows.push(&g, 1.0);
+            }
+            let lead = rng.below(d as u64 + 1) as usize;
+            let x: Vec<f64> = (0..d)
+                .map(|k| if k < lead { 0.0 } else { rng.unit() - 0.5 })
+                .collect();
+            let mut added = vec![0.0; rows.len()];
+            rows.add_product(&x, &mut added);
+            let mut set = vec![f64::NAN; rows.len()];
+            rows.set_product(&x, &mut set);
+            let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            assert_eq!(
+                bits(&set),
+                bits(&added),
+                "case {case}, {lead} leading zeros"
+            );
         }
     }
 
