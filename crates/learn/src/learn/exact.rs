@@ -1916,15 +1916,11 @@ mod tests {
                 })
                 .collect();
             for s in 0..g.len() {
-                rows.extend(
-                    soft_conditions(&problem, s, None)
-                        .into_iter()
-                        .map(|cond| Row {
-                            cond,
-                            path: None,
-                            kind: RowKind::Soft,
-                        }),
-                );
+                rows.extend(soft_conditions(&problem, s, None).map(|cond| Row {
+                    cond,
+                    path: None,
+                    kind: RowKind::Soft,
+                }));
             }
             for scn in 0..fresh.scenarios.len() {
                 rows.extend(fresh.scenario_rows(scn));
