@@ -255,13 +255,18 @@ fn teleop_from_piped_keys_feeds_the_deadman_and_stops_on_exit() {
         "{:?}",
         d.log().teleop
     );
-    // Held keys are re-sent at the rate (≥ 10 Hz): count over half a second.
+    // Held keys are re-sent at the rate (20 Hz asked, ≥ 10 Hz needed by the deadman): the
+    // rate over a second as the clock measured it, so that a pause that oversleeps on a
+    // loaded machine does not count as too many commands.
     let before = d.log().stats.teleop_received;
-    std::thread::sleep(Duration::from_millis(500));
+    let since = Instant::now();
+    std::thread::sleep(Duration::from_millis(1000));
     let sent = d.log().stats.teleop_received - before;
+    let rate = sent as f64 / since.elapsed().as_secs_f64();
     assert!(
-        (7..=15).contains(&sent),
-        "{sent} commands in 0.5 s at 20 Hz"
+        (10.0..=30.0).contains(&rate),
+        "{sent} commands in {:?} ({rate:.1} Hz) at 20 Hz",
+        since.elapsed()
     );
 
     stdin.write_all(b"q").unwrap();

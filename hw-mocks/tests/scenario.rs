@@ -155,8 +155,13 @@ fn realtime_mode_runs_at_wall_speed() {
     let report = sim.shutdown().unwrap();
     let drift = (t.as_secs_f64() - elapsed.as_secs_f64()).abs();
     assert!(drift < 0.2, "sim {t:?} vs wall {elapsed:?}");
-    // 50 Hz frames, give or take the start.
+    // 50 Hz frames over the time that passed (a loaded machine may oversleep the 1.5 s),
+    // give or take the start.
     let frames = log.feedback.len() as f64;
-    assert!((frames - 75.0).abs() < 10.0, "{frames} frames in 1.5 s");
+    let expected = 50.0 * elapsed.as_secs_f64();
+    assert!(
+        (frames - expected).abs() < 10.0,
+        "{frames} frames in {elapsed:?} (expected {expected:.0})"
+    );
     assert!(report.speedup() < 1.2);
 }
