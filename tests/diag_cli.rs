@@ -255,7 +255,7 @@ fn teleop_from_piped_keys_feeds_the_deadman_and_stops_on_exit() {
         "{:?}",
         d.log().teleop
     );
-    // Held keys are re-sent at the rate (20 Hz asked, ≥ 10 Hz needed by the deadman): the
+    // Held keys are re-sent at the rate (20 Hz asked; the deadman needs ≥ 10 Hz): the
     // rate over a second as the clock measured it, so that a pause that oversleeps on a
     // loaded machine does not count as too many commands.
     let before = d.log().stats.teleop_received;
@@ -264,7 +264,7 @@ fn teleop_from_piped_keys_feeds_the_deadman_and_stops_on_exit() {
     let sent = d.log().stats.teleop_received - before;
     let rate = sent as f64 / since.elapsed().as_secs_f64();
     assert!(
-        (10.0..=30.0).contains(&rate),
+        (14.0..=30.0).contains(&rate),
         "{sent} commands in {:?} ({rate:.1} Hz) at 20 Hz",
         since.elapsed()
     );
