@@ -66,7 +66,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .summary
                 .coefficients
                 .iter()
-                .map(|v| format!("{v:.6e}"))
+                .map(|v| format!("{v:e}"))
                 .collect();
             println!("  {}", c.join(" "));
         }

@@ -15,7 +15,7 @@
 //! reproduce a route when the planner confirms its reward; the proof that an order cannot
 //! stays with the LP.
 
-use nalgebra::{Cholesky, DMatrix, DVector};
+use nalgebra::DVector;
 
 /// Newton steps at most (each changes which rows miss; a few usually suffice).
 const MAX_STEPS: usize = 60;
@@ -225,8 +225,9 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     // and `b = −Σ w b_r g`, kept from step to step: a Newton step changes which rows miss
     // for a few rows only, so only those are added or taken out.
     let mut hess = vec![0.0; d * d];
-    // The matrix factorised at each step (`H` with the ridge), kept for the next.
-    let mut factor: Option<DMatrix<f64>> = None;
+    // The matrix factorised at each step (`H` with the ridge), column-major, refilled each
+    // step.
+    let mut factor = vec![0.0; d * d];
     let mut b = DVector::<f64>::zeros(d);
     // The gradient, then (solved in place) the Newton step.
     let mut delta = DVector::<f64>::zeros(d);
@@ -313,23 +314,24 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
             }
         }
         let mut mu = 0.0;
-        let chol = loop {
-            // The matrix of the last step's factorisation, refilled (no allocation).
-            let mut hm = factor.take().unwrap_or_else(|| DMatrix::zeros(d, d));
-            hm.as_mut_slice().copy_from_slice(&hess);
+        loop {
+            factor.copy_from_slice(&hess);
             for i in 0..d {
-                hm[(i, i)] += lambda + mu;
+                factor[i * d + i] += lambda + mu;
             }
-            match Cholesky::new(hm) {
-                Some(c) => break c,
-                None if mu == 0.0 => mu = (RIDGE * top).max(f64::MIN_POSITIVE),
-                None if mu < top => mu *= 100.0,
-                None => return None,
+            if super::cholesky::factor(&mut factor, d) {
+                break;
             }
-        };
-        chol.solve_mut(&mut delta);
+            if mu == 0.0 {
+                mu = (RIDGE * top).max(f64::MIN_POSITIVE);
+            } else if mu < top {
+                mu *= 100.0;
+            } else {
+                return None;
+            }
+        }
+        super::cholesky::solve(&factor, d, delta.as_mut_slice());
         delta.neg_mut();
-        factor = Some(chol.unpack_dirty());
         if !delta.iter().all(|x| x.is_finite()) {
             return None;
         }

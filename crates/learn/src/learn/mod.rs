@@ -13,6 +13,7 @@
 //! held by one learn at a time; learns running side by side give the same results as alone.
 
 mod blocked;
+mod cholesky;
 pub mod detour;
 pub mod exact;
 pub mod features;
