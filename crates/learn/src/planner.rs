@@ -678,7 +678,11 @@ impl Planner {
                 qs[a] = r[a] + g * vt;
             }
         }
-        let max = qs[0].max(qs[1]).max(qs[2].max(qs[3]));
+        // Plain comparisons, not `f64::max`: no q is NaN, so its NaN handling (three extra
+        // instructions per pair) buys nothing; the largest is the same number (a signed zero
+        // aside, which the floor below does not tell apart).
+        let hi = |a: f64, b: f64| if a < b { b } else { a };
+        let max = hi(hi(qs[0], qs[1]), hi(qs[2], qs[3]));
         let cur_q = if cur < 4 {
             qs[cur as usize]
         } else {
