@@ -41,7 +41,7 @@ pub(crate) fn factor(a: &mut [f64], d: usize) -> bool {
         }
         let diag = col_j[0];
         // nalgebra's `try_sqrt`: `None` unless `diag ≥ 0`, and a zero pivot fails too.
-        if diag == 0.0 || !(diag >= 0.0) {
+        if diag == 0.0 || diag.is_nan() || diag < 0.0 {
             return false;
         }
         let denom = diag.sqrt();
@@ -53,7 +53,8 @@ pub(crate) fn factor(a: &mut [f64], d: usize) -> bool {
     true
 }
 
-/// `y[t] = (−L[j,k])·L[row + t, k] + y[t]` for every column `k` of `before` in turn.
+/// `y[t] += (−L[j,k])·L[row + t, k]` for every column `k` of `before` in turn (nalgebra's
+/// `(−l)·x + y`: IEEE addition is commutative, so the same bits).
 #[inline(always)]
 fn update_block<const W: usize>(y: &mut [f64], before: &[f64], d: usize, j: usize, row: usize) {
     let mut acc = [0.0; W];
@@ -62,7 +63,7 @@ fn update_block<const W: usize>(y: &mut [f64], before: &[f64], d: usize, j: usiz
         let f = -col_k[j];
         let x = &col_k[row..row + W];
         for t in 0..W {
-            acc[t] = f * x[t] + acc[t];
+            acc[t] += f * x[t];
         }
     }
     y.copy_from_slice(&acc);
@@ -80,7 +81,7 @@ pub(crate) fn solve(l: &[f64], d: usize, b: &mut [f64]) {
         b[i] = coeff;
         let minus = -coeff;
         for (y, &x) in b[i + 1..].iter_mut().zip(&col[i + 1..]) {
-            *y = minus * x + *y;
+            *y += minus * x;
         }
     }
     // `Lᵀ x = y`, from the last row up.
