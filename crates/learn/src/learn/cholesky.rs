@@ -1,11 +1,11 @@
-//! The Cholesky factorisation and solve of the fits' small normal equations (`d ≤ 64`), on
-//! plain column-major slices.
+//! The Cholesky factorisation and solve of the fits' dense normal equations (`d` up to a few
+//! hundred, usually 9–25), on plain column-major slices.
 //!
 //! A fit factorises its `d × d` normal equations at every Newton step. nalgebra's
 //! `Cholesky` on a `DMatrix` goes through views, strides and bounds checks per column
-//! operation; at `d = 9…25` that overhead was most of its cost (callgrind, 10×10 learn:
-//! about 10 000 instructions per factorisation and solve at `d ≈ 12`, for ~400
-//! multiply-adds of work). These functions do **the same floating-point operations in the
+//! operation, and at `d = 9…25` that overhead is much of its cost (callgrind, 10×10 learn,
+//! `d ≈ 12` on average: about 6 400 instructions per factorisation and solve, for ~500
+//! multiply-adds of work; these take about 4 800). These functions do **the same floating-point operations in the
 //! same order** as nalgebra 0.34's `Cholesky::new` and `solve_mut` — left-looking column
 //! updates `y = (−l)·x + y`, division by the diagonal's square root, forward substitution,
 //! and back substitution by its eight-accumulator dot product — so a fit's result stays the
@@ -143,11 +143,11 @@ mod tests {
     }
 
     /// Factor and solve equal nalgebra's to the bit, at every size the fits use and the
-    /// sizes around the eight-wide blocks of its dot product.
+    /// sizes around the eight-wide blocks of its dot product, and a large one.
     #[test]
     fn factor_and_solve_are_nalgebras_to_the_bit() {
         let mut rng = SplitMix64::new(7);
-        for d in (1..=40).chain([49, 64]) {
+        for d in (1..=40).chain([49, 64, 100]) {
             for rows in [d, 2 * d + 3] {
                 let (a, rhs) = spd(&mut rng, d, rows);
                 let theirs =
