@@ -5,12 +5,12 @@
 //! `Cholesky` on a `DMatrix` goes through views, strides and bounds checks per column
 //! operation, and at `d = 9…25` that overhead is much of its cost (callgrind, 10×10 learn,
 //! `d ≈ 12` on average: about 6 400 instructions per factorisation and solve, for ~500
-//! multiply-adds of work; these take about 4 800). These functions do **the same floating-point operations in the
-//! same order** as nalgebra 0.34's `Cholesky::new` and `solve_mut` — left-looking column
-//! updates `y = (−l)·x + y`, division by the diagonal's square root, forward substitution,
-//! and back substitution by its eight-accumulator dot product — so a fit's result stays the
-//! same to the last bit (the tests hold them against nalgebra). No fused multiply-adds:
-//! Rust never contracts `a * b + c`.
+//! multiply-adds of work; these take about 4 800). These functions do **the same
+//! floating-point operations in the same order** as nalgebra 0.34's `Cholesky::new` and
+//! `solve_mut` — left-looking column updates `y = (−l)·x + y`, division by the diagonal's
+//! square root, forward substitution, and back substitution by its eight-accumulator dot
+//! product — so a fit's result stays the same to the last bit (the tests hold them against
+//! nalgebra). No fused multiply-adds: Rust never contracts `a * b + c`.
 
 /// Factorises `a` (`d × d`, column-major; only the lower triangle is read) in place into
 /// the lower-triangular `L` with `A = L·Lᵀ` (the upper triangle is left as it was). `false`
