@@ -220,7 +220,13 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     let mut g = vec![0.0; d];
     let mut z = vec![0.0; m];
     let mut slope = vec![0.0; m];
-    let mut active = vec![false; m];
+    // Which rows miss at `α` (`z_r > 0`), and which the normal equations hold: bit `r % 64`
+    // of word `r / 64`. As bits, a step finds the rows that changed side a word at a time.
+    let words = m.div_ceil(64);
+    let mut on = vec![0_u64; words];
+    let mut active = vec![0_u64; words];
+    // The rows that miss at the end of the step (`z_r + s_r > 0`).
+    let mut on_after = vec![0_u64; words];
     // The normal equations of the active rows, `H = Σ w g gᵀ` (upper triangle, row-major)
     // and `b = −Σ w b_r g`, kept from step to step: a Newton step changes which rows miss
     // for a few rows only, so only those are added or taken out.
@@ -250,22 +256,19 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     };
     while steps < max_steps {
         steps += 1;
-        // The rows that miss at `α`.
-        let mut on_count = 0;
         // `z = b + Gα`, carried from step to step as `z + τ·Gδ` (the line search has `Gδ`),
         // and recomputed now and then so that rounding cannot build up.
         if steps % RECOMPUTE == 1 {
             z.copy_from_slice(&rows.b);
             rows.add_product(alpha.as_slice(), &mut z);
         }
-        // Each row is written at the end of the list, which grows only if the row flipped:
-        // no branch in the loop.
+        // The rows that miss at `α`, and those whose side changed, in row order.
+        positive_bits(m, |r| z[r], &mut on);
         let mut changed = 0;
-        for (r, (&zr, &act)) in z.iter().zip(&active).enumerate() {
-            let on = zr > 0.0;
-            flips[changed] = r;
-            changed += usize::from(on != act);
-            on_count += usize::from(on);
+        let mut on_count = 0;
+        for (k, (&now, &held)) in on.iter().zip(&active).enumerate() {
+            on_count += now.count_ones() as usize;
+            push_bits(now ^ held, 64 * k, &mut flips, &mut changed);
         }
         let flips = &flips[..changed];
         if changed == 0 && full {
@@ -279,16 +282,20 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         if rebuild {
             hess.fill(0.0);
             b.fill(0.0);
-            for &r in flips {
-                active[r] = !active[r];
-            }
-            for r in (0..m).filter(|&r| active[r]) {
-                accumulate(&mut hess, b.as_mut_slice(), rows, r, 1.0, &mut g);
+            active.copy_from_slice(&on);
+            for (k, &held) in active.iter().enumerate() {
+                let mut bits = held;
+                while bits != 0 {
+                    let r = 64 * k + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    accumulate(&mut hess, b.as_mut_slice(), rows, r, 1.0, &mut g);
+                }
             }
         } else {
             for &r in flips {
-                let sign = if active[r] { -1.0 } else { 1.0 };
-                active[r] = !active[r];
+                let (k, bit) = (r / 64, 1_u64 << (r % 64));
+                let sign = if active[k] & bit != 0 { -1.0 } else { 1.0 };
+                active[k] ^= bit;
                 accumulate(&mut hess, b.as_mut_slice(), rows, r, sign, &mut g);
             }
         }
@@ -304,14 +311,17 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         for ((gi, &bi), &ai) in grad.iter_mut().zip(b.iter()).zip(alpha.iter()) {
             *gi = -bi + lambda * ai;
         }
+        // Row `j` of the triangle: its diagonal term, then each `h_ji` both to `∇_i` and
+        // (summed in a register, in the same order) to `∇_j`.
         for j in 0..d {
-            for i in j..d {
+            let aj = alpha[j];
+            let mut gj = grad[j] + hess[j * d + j] * aj;
+            for i in j + 1..d {
                 let hij = hess[j * d + i];
-                grad[i] += hij * alpha[j];
-                if i != j {
-                    grad[j] += hij * alpha[i];
-                }
+                grad[i] += hij * aj;
+                gj += hij * alpha[i];
             }
+            grad[j] = gj;
         }
         let mut mu = 0.0;
         loop {
@@ -342,16 +352,13 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         let (mut c1, mut c2) = (lambda * ad, lambda * dd);
         let (mut f_const, mut f_lin, mut f_quad) = (0.0, 0.0, 0.0);
         rows.set_product(delta.as_slice(), &mut slope);
-        // Two lists, each in row order, filled without branches (which side of the hinge a
-        // row is on is no pattern a branch predictor learns): the rows active throughout the
-        // step, and those that switch side within it. The sums then run over the first.
+        // Two lists, each in row order: the rows active throughout the step, and those
+        // that switch side within it. The sums then run over the first.
+        positive_bits(m, |r| z[r] + slope[r], &mut on_after);
         let (mut n_on, mut n_sw) = (0, 0);
-        for (r, (&zr, &sl)) in z.iter().zip(&slope).enumerate() {
-            let (at0, at1) = (zr > 0.0, zr + sl > 0.0);
-            on_rows[n_on] = r;
-            n_on += usize::from(at0 & at1);
-            switching[n_sw] = r;
-            n_sw += usize::from(at0 ^ at1);
+        for (k, (&at0, &at1)) in on.iter().zip(&on_after).enumerate() {
+            push_bits(at0 & at1, 64 * k, &mut on_rows, &mut n_on);
+            push_bits(at0 ^ at1, 64 * k, &mut switching, &mut n_sw);
         }
         for &r in &on_rows[..n_on] {
             let (zr, sl, w) = (z[r], slope[r], rows.w[r]);
@@ -469,6 +476,30 @@ fn line_search(
         }
     }
     if b > 0.0 { (-a / b).clamp(lo, hi) } else { lo }
+}
+
+/// Word `k` of `out` := which of the rows `64k…64k+63` (of `m`) have `value(r) > 0`, as bit
+/// `r % 64` (a NaN is not positive; bits past `m` are 0).
+#[inline(always)]
+fn positive_bits(m: usize, value: impl Fn(usize) -> f64, out: &mut [u64]) {
+    for (k, word) in out.iter_mut().enumerate() {
+        let (from, to) = (64 * k, (64 * k + 64).min(m));
+        let mut bits = 0_u64;
+        for r in from..to {
+            bits |= u64::from(value(r) > 0.0) << (r - from);
+        }
+        *word = bits;
+    }
+}
+
+/// Appends `base + i` to `list[*n..]` for each set bit `i` of `bits`, lowest first.
+#[inline(always)]
+fn push_bits(mut bits: u64, base: usize, list: &mut [usize], n: &mut usize) {
+    while bits != 0 {
+        list[*n] = base + bits.trailing_zeros() as usize;
+        *n += 1;
+        bits &= bits - 1;
+    }
 }
 
 /// Restores the min-heap order (by breakpoint) of `h` below position `i`.
@@ -753,6 +784,34 @@ mod tests {
                 bits(&added),
                 "case {case}, {lead} leading zeros"
             );
+        }
+    }
+
+    /// The row lists the fit keeps as bits come back as the rows, in order, whose value is
+    /// positive (not zero of either sign, not NaN), across word boundaries and a last word
+    /// that is partly used.
+    #[test]
+    fn rows_as_bits_list_the_positive_ones_in_order() {
+        let mut rng = crate::rng::SplitMix64::new(13);
+        for m in [0_usize, 1, 2, 63, 64, 65, 127, 128, 130, 300] {
+            let values: Vec<f64> = (0..m)
+                .map(|_| match rng.below(6) {
+                    0 => -0.0,
+                    1 => 0.0,
+                    2 => f64::NAN,
+                    3 => f64::MIN_POSITIVE,
+                    _ => rng.unit() * 2.0 - 1.0,
+                })
+                .collect();
+            let mut words = vec![u64::MAX; m.div_ceil(64)];
+            positive_bits(m, |r| values[r], &mut words);
+            let mut list = vec![usize::MAX; m];
+            let mut n = 0;
+            for (k, &w) in words.iter().enumerate() {
+                push_bits(w, 64 * k, &mut list, &mut n);
+            }
+            let want: Vec<usize> = (0..m).filter(|&r| values[r] > 0.0).collect();
+            assert_eq!(&list[..n], &want[..], "{m} rows");
         }
     }
 
