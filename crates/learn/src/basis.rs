@@ -63,6 +63,8 @@ pub struct Basis {
     dy: usize,
     /// `px[c·dx + i] = P_i(x̃_c)`.
     px: Vec<f64>,
+    /// The same by degree: `px_by_degree[i·nx + c] = P_i(x̃_c)` (a row of cells at a time).
+    px_by_degree: Vec<f64>,
     /// `py[r·dy + j] = P_j(ỹ_r)`.
     py: Vec<f64>,
     len: usize,
@@ -79,6 +81,13 @@ impl Basis {
             let s = c as usize * dx;
             legendre(axis_coordinate(c, grid.nx()), &mut px[s..s + dx]);
         }
+        let nx = grid.nx() as usize;
+        let mut px_by_degree = vec![0.0; nx * dx];
+        for (c, p) in px.chunks_exact(dx.max(1)).enumerate() {
+            for (i, &v) in p.iter().enumerate() {
+                px_by_degree[i * nx + c] = v;
+            }
+        }
         let mut py = vec![0.0; grid.ny() as usize * dy];
         for r in 0..grid.ny() {
             let s = r as usize * dy;
@@ -91,6 +100,7 @@ impl Basis {
             dx,
             dy,
             px,
+            px_by_degree,
             py,
             len: grid.len(),
         }
@@ -105,6 +115,7 @@ impl Basis {
             dx: 0,
             dy: 0,
             px: Vec::new(),
+            px_by_degree: Vec::new(),
             py: Vec::new(),
             len: grid.len(),
         }
@@ -184,7 +195,8 @@ impl Basis {
 
     /// `out[s] = Σ_k coeffs[k]·φ_k(s)` for every cell: [`Basis::eval`] at each cell, the same
     /// sums in the same order (so the same bits), with the loops laid out for the tensor
-    /// basis instead of one closure call per term.
+    /// basis instead of one closure call per term: a row of cells at a time, each term added
+    /// to the whole row (independent sums, which vectorise, where one cell's are a chain).
     pub fn eval_into(&self, coeffs: &[f64], out: &mut [f64]) {
         match self.kind {
             BasisKind::Indicator => {
@@ -194,19 +206,22 @@ impl Basis {
                 }
             }
             BasisKind::Legendre => {
-                let (nx, dx, dy) = (self.nx as usize, self.dx, self.dy);
-                let coeffs = &coeffs[..dx * dy];
-                for (s, o) in out.iter_mut().enumerate().take(self.len) {
-                    let (c, r) = (s % nx, s / nx);
-                    let px = &self.px[c * dx..(c + 1) * dx];
-                    let py = &self.py[r * dy..(r + 1) * dy];
-                    let mut v = 0.0;
-                    for (&a, row) in px.iter().zip(coeffs.chunks_exact(dy)) {
+                let (nx, dy) = (self.nx as usize, self.dy.max(1));
+                let coeffs = &coeffs[..self.dx * self.dy];
+                let len = self.len.min(out.len());
+                for (cells, py) in out[..len].chunks_mut(nx).zip(self.py.chunks_exact(dy)) {
+                    cells.fill(0.0);
+                    for (pi, row) in self
+                        .px_by_degree
+                        .chunks_exact(nx)
+                        .zip(coeffs.chunks_exact(dy))
+                    {
                         for (&b, &ck) in py.iter().zip(row) {
-                            v += ck * (a * b);
+                            for (v, &a) in cells.iter_mut().zip(pi) {
+                                *v += ck * (a * b);
+                            }
                         }
                     }
-                    *o = v;
                 }
             }
         }
