@@ -596,15 +596,22 @@ impl Planner {
     /// continues to — the order in which improvement sees the new values soonest.
     fn mark_upstream(&mut self) {
         self.active.clear();
-        // `state`: 1 seen (a blocked cell is never a feeder).
-        for s in 0..self.grid.len() {
-            self.state[s] = u8::from(self.blocked[s]);
+        // `state`: 1 seen (a blocked cell is never a feeder). `voided` lists the blocked
+        // cells.
+        self.state.fill(0);
+        for i in 0..self.voided.len() {
+            self.state[self.voided[i] as usize] = 1;
         }
-        // The blocked cells seed the search; the cells found go to `active`, which is also
-        // its queue.
-        for s in 0..self.grid.len() {
-            if self.blocked[s] {
-                self.push_feeders(s);
+        // The blocked cells seed the search, in index order; the cells found go to
+        // `active`, which is also its queue. (One blocked cell, the usual re-plan: `voided`
+        // is that order.)
+        if let [b] = self.voided[..] {
+            self.push_feeders(b as usize);
+        } else {
+            for s in 0..self.grid.len() {
+                if self.blocked[s] {
+                    self.push_feeders(s);
+                }
             }
         }
         let mut head = 0;
@@ -616,7 +623,7 @@ impl Planner {
     }
 
     /// Appends to `active` the unseen free cells whose unblocked move leads into `t`.
-    #[inline]
+    #[inline(always)]
     fn push_feeders(&mut self, t: usize) {
         let (from, to) = (self.feeders_at[t] as usize, self.feeders_at[t + 1] as usize);
         for &s in &self.feeders[from..to] {
