@@ -523,22 +523,22 @@ fn sift_down(h: &mut [(f64, usize)], mut i: usize) {
     }
 }
 
-/// Adds `sign ×` row `r`'s terms to the normal equations: `w g gᵀ` to the upper triangle of
-/// `hess` (row-major, `d × d`) and `−w b_r g` to `b`. Summed over contiguous slices, so that
-/// it vectorises.
+/// Adds `sign ×` row `r`'s terms to the normal equations: `w g gᵀ` to `hess` (row-major,
+/// `d × d`; only its upper triangle is ever read) and `−w b_r g` to `b`. Each row of `hess` is
+/// summed whole, below the diagonal too: loops of one fixed length, which vectorise without
+/// a remainder, where the triangle's rows shrink by one each.
 #[inline(always)]
 fn accumulate(hess: &mut [f64], b: &mut [f64], rows: &Rows, r: usize, sign: f64, g: &mut [f64]) {
     let d = rows.d;
     rows.row_into(r, g);
     let w = sign * rows.w[r];
-    for i in 0..d {
+    for (i, row) in hess.chunks_exact_mut(d).enumerate().take(d) {
         let wi = w * g[i];
         if wi == 0.0 {
             continue;
         }
         b[i] -= wi * rows.b[r];
-        let row = &mut hess[i * d + i..(i + 1) * d];
-        for (h, gj) in row.iter_mut().zip(&g[i..]) {
+        for (h, gj) in row.iter_mut().zip(g.iter()) {
             *h += wi * gj;
         }
     }
