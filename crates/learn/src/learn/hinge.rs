@@ -228,8 +228,8 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
     // The rows that miss at the end of the step (`z_r + s_r > 0`).
     let mut on_after = vec![0_u64; words];
     // The normal equations of the active rows, `H = Σ w g gᵀ` (row-major; only the upper
-    // triangle is read) and `b = −Σ w b_r g`, kept from step to step: a Newton step changes which rows miss
-    // for a few rows only, so only those are added or taken out.
+    // triangle is read) and `b = −Σ w b_r g`, kept from step to step: a Newton step changes
+    // which rows miss for a few rows only, so only those are added or taken out.
     let mut hess = vec![0.0; d * d];
     // The matrix factorised at each step (`H` with the ridge), column-major, refilled each
     // step.
