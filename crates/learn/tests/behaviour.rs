@@ -173,3 +173,22 @@ fn the_reported_quality_is_that_of_the_saved_model() {
         assert_eq!(l.summary.quality, fresh, "{:?}", route.cells());
     }
 }
+
+/// The 100×100 L route, where no order behaves: the reward kept is the one that fails least
+/// over every start and every blocked taught cell (`Failures`), not the one whose worst join is
+/// least. Order 3 joins 9 moves late at worst but loses 465 taught cells round the 196 blocks,
+/// with 17 poor detours; the order the joins alone chose (4) lost 4642, with 41.
+#[test]
+fn with_no_order_behaving_the_large_l_route_keeps_its_detours() {
+    use apprentice_learn::learn::quality::Failures;
+    let g = Grid::unit(100, 100).unwrap();
+    let (route, model) = learned(&g, synth::l_route(&g));
+    let mut p = model.planner().unwrap();
+    let f = Failures::measure(&mut p, &g, &route);
+    assert!(f.poor_detours <= 30, "{f:?}");
+    assert!(f.lost <= 1000, "{f:?}");
+    let ds = detours(&mut p, &g, &route);
+    assert_eq!(ds.len(), 196);
+    let stranded = ds.iter().filter(|d| !d.reached_goal).count();
+    assert!(stranded <= 20, "{stranded} blocked plans never arrive");
+}

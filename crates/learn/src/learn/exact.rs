@@ -128,7 +128,7 @@ const FIT_LAMBDA: f64 = 1e-6;
 
 /// Route cells, beyond those the best way round keeps, that a plan round a blocked straight
 /// step may lose and still count as going round well (round a corner: none).
-const DETOUR_SLACK: usize = 3;
+pub(crate) const DETOUR_SLACK: usize = 3;
 
 /// Scenarios checked at most (blocked steps; beyond, corners and evenly spaced steps).
 const MAX_SCENARIOS: usize = 24;

@@ -29,9 +29,10 @@ use crate::basis::{Basis, BasisKind};
 use crate::grid::{Cell, Grid};
 use crate::lp::LpError;
 use crate::model::{LearnInfo, Model};
+use crate::planner::Planner;
 use crate::reward::{RewardKind, RewardSpace};
 use crate::route::Route;
-use quality::Quality;
+use quality::{Failures, Quality, Rank};
 use serde::Serialize;
 use std::fmt;
 use std::ops::ControlFlow;
@@ -316,16 +317,21 @@ pub fn learn(
                 if !fit && found.is_some() && grid.len() > LP_SHAPING_MAX_CELLS {
                     break;
                 }
-                let s = search_orders(&problem, orders, opts, &space_for, timer, fit, progress)?;
+                let mut s =
+                    search_orders(&problem, orders, opts, &space_for, timer, fit, progress)?;
                 work.add(&s.work);
                 rounds += s.rounds;
                 let done = s.behaves;
                 // The LPs' search ran because the fits' reward does not behave: its reward is
-                // taken unless it does not behave either and the fits' is better.
-                let keep_fitted = found.as_ref().is_some_and(|f: &Searched| {
+                // taken unless it does not behave either and the fits' fails less.
+                let keep_fitted = found.as_mut().is_some_and(|f: &mut Searched| {
                     !s.behaves
-                        && match (&f.quality, &s.quality) {
-                            (Some(fq), Some(sq)) => fq.better_than(sq),
+                        && match (f.quality.clone(), s.quality.clone()) {
+                            (Some(fq), Some(sq)) => {
+                                let ff = f.failures(&problem);
+                                let sf = s.failures(&problem);
+                                Failures::rank(&fq, &ff) < Failures::rank(&sq, &sf)
+                            }
                             (Some(_), None) => true,
                             _ => false,
                         }
@@ -454,11 +460,13 @@ struct Searched {
     behaves: bool,
     /// How the chosen reward behaves (`None`: no order reproduces the route).
     quality: Option<Quality>,
+    /// Where it fails, when no order behaves and more than one reproduces.
+    failures: Option<Failures>,
 }
 
 /// The order search: the lowest order that reproduces the route is found exactly; if the
 /// reward it allows does not behave, up to `extra_orders` higher orders are tried for one that
-/// does, and the best-behaved is kept.
+/// does; if none does, the one that fails least is kept ([`least_failing`]).
 fn search_orders(
     problem: &exact::Problem,
     orders: &[Option<u32>],
@@ -477,7 +485,8 @@ fn search_orders(
     let mut rounds = 0;
     let mut last: Option<(Option<u32>, RewardSpace, exact::OrderResult)> = None;
     let mut lowest: Option<Option<u32>> = None;
-    let mut chosen: Option<(Option<u32>, RewardSpace, exact::OrderResult, Quality)> = None;
+    // Every order that reproduces the route, in the order tried.
+    let mut found: Vec<(Option<u32>, RewardSpace, exact::OrderResult, Quality)> = Vec::new();
     let mut extra = 0;
     let ok = |r: &exact::OrderResult, q: &Quality| q.behaves() && (!fit || r.detours_keep_route);
     for (i, &order) in orders.iter().enumerate() {
@@ -502,21 +511,31 @@ fn search_orders(
         }
         let q = Quality::measure(&mut learner.planner, grid, route);
         let behaves = ok(&r, &q);
-        let candidate = (order, space, r, q);
-        if lowest.is_none() {
-            lowest = Some(order);
-            chosen = Some(candidate);
-        } else if chosen.as_ref().is_some_and(|c| {
-            let (new, old) = (ok(&candidate.2, &candidate.3), ok(&c.2, &c.3));
-            (new && !old) || (new == old && candidate.3.better_than(&c.3))
-        }) {
-            chosen = Some(candidate);
-        }
+        lowest.get_or_insert(order);
+        found.push((order, space, r, q));
         if behaves {
             break;
         }
     }
-    let behaves = chosen.as_ref().is_some_and(|c| ok(&c.2, &c.3));
+    // The search stops at the first order that behaves: that one. Otherwise the one that
+    // fails least, judged by planning on each from every start and round every blocked
+    // taught cell (`Failures`).
+    let behaves = found.last().is_some_and(|c| ok(&c.2, &c.3));
+    let mut failures = None;
+    if !behaves
+        && found.len() > 1
+        && let Some((i, f)) = least_failing(problem, &found)
+    {
+        let c = found.swap_remove(i);
+        found.clear();
+        found.push(c);
+        failures = Some(f);
+    }
+    let chosen = if behaves {
+        found.pop()
+    } else {
+        found.into_iter().next()
+    };
     let quality = chosen.as_ref().map(|c| c.3.clone());
     let chosen = match chosen {
         Some((o, sp, r, _)) => (o, sp, r),
@@ -534,7 +553,67 @@ fn search_orders(
         work: learner.work,
         behaves,
         quality,
+        failures,
     })
+}
+
+/// Of rewards none of which behaves, the index of the one that fails least
+/// ([`Failures::rank`]; the lowest order on a tie) and where it fails. The detours, a plan per
+/// inner route cell, are measured only where they can decide: a reward's slow joins alone may
+/// rank it below the best so far, so the rewards are taken in the order of their slow joins.
+fn least_failing(
+    problem: &exact::Problem,
+    found: &[(Option<u32>, RewardSpace, exact::OrderResult, Quality)],
+) -> Option<(usize, Failures)> {
+    let (grid, route) = (problem.grid, problem.route);
+    // The first four keys: those the detours can only add to.
+    let head = |r: &Rank| (r.0, r.1, r.2, r.3);
+    let mut todo: Vec<(Rank, usize, Planner, usize)> = found
+        .iter()
+        .enumerate()
+        .map(|(i, (_, space, r, q))| {
+            let planner = Planner::new(*grid, space.table(&r.coeffs), problem.gamma, route.goal());
+            let slow = Failures::slow_joins(&planner, grid, route);
+            let no_detours = Failures {
+                slow_joins: slow,
+                poor_detours: 0,
+                lost: 0,
+            };
+            (Failures::rank(q, &no_detours), i, planner, slow)
+        })
+        .collect();
+    todo.sort_by_key(|t| (head(&t.0), t.1));
+    let mut best: Option<(Rank, usize, Failures)> = None;
+    for (floor, i, mut planner, slow) in todo {
+        if best.as_ref().is_some_and(|b| head(&floor) > head(&b.0)) {
+            continue;
+        }
+        let f = Failures::with_detours(&mut planner, grid, route, slow);
+        let rank = Failures::rank(&found[i].3, &f);
+        if best.as_ref().is_none_or(|b| (rank, i) < (b.0, b.1)) {
+            best = Some((rank, i, f));
+        }
+    }
+    best.map(|(_, i, f)| (i, f))
+}
+
+impl Searched {
+    /// Where the chosen reward fails (measured now if the search did not).
+    fn failures(&mut self, problem: &exact::Problem) -> Failures {
+        if let Some(f) = self.failures {
+            return f;
+        }
+        let (_, space, r) = &self.chosen;
+        let mut planner = Planner::new(
+            *problem.grid,
+            space.table(&r.coeffs),
+            problem.gamma,
+            problem.route.goal(),
+        );
+        let f = Failures::measure(&mut planner, problem.grid, problem.route);
+        self.failures = Some(f);
+        f
+    }
 }
 
 fn ms(nanos: u128) -> f64 {
