@@ -93,8 +93,8 @@ pub struct Failures {
     /// shortest way, or never.
     pub slow_joins: usize,
     /// Inner route cells which, blocked, leave a plan that never arrives or that loses more
-    /// taught cells than the best way round by more than
-    /// [`DETOUR_SLACK`](super::exact::DETOUR_SLACK) (round a corner: by any).
+    /// taught cells than the best way round by more than 3 (the learner's `DETOUR_SLACK`;
+    /// round a corner: by any).
     pub poor_detours: usize,
     /// Taught cells lost beyond the best way round, summed over the blocks.
     pub lost: usize,
@@ -107,7 +107,8 @@ impl Failures {
         Failures::with_detours(planner, grid, route, slow_joins)
     }
 
-    /// [`Failures::slow_joins`] of the planner's solution (no planning: its policy is read).
+    /// The slow joins of the planner's solution (the field `slow_joins`; no planning: its
+    /// policy is read).
     pub fn slow_joins(planner: &Planner, grid: &Grid, route: &Route) -> usize {
         let nbr = grid.neighbour_table();
         let dist = super::target::JoinTargets::new(grid, route, &nbr).dist;
