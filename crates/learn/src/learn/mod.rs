@@ -566,29 +566,32 @@ fn least_failing(
     found: &[(Option<u32>, RewardSpace, exact::OrderResult, Quality)],
 ) -> Option<(usize, Failures)> {
     let (grid, route) = (problem.grid, problem.route);
+    let planner_of = |i: usize| {
+        let (_, space, r, _) = &found[i];
+        Planner::new(*grid, space.table(&r.coeffs), problem.gamma, route.goal())
+    };
     // The first four keys: those the detours can only add to.
     let head = |r: &Rank| (r.0, r.1, r.2, r.3);
-    let mut todo: Vec<(Rank, usize, Planner, usize)> = found
-        .iter()
-        .enumerate()
-        .map(|(i, (_, space, r, q))| {
-            let planner = Planner::new(*grid, space.table(&r.coeffs), problem.gamma, route.goal());
-            let slow = Failures::slow_joins(&planner, grid, route);
+    let mut todo: Vec<(Rank, usize, usize)> = (0..found.len())
+        .map(|i| {
+            let slow = Failures::slow_joins(&planner_of(i), grid, route);
             let no_detours = Failures {
                 slow_joins: slow,
                 poor_detours: 0,
                 lost: 0,
             };
-            (Failures::rank(q, &no_detours), i, planner, slow)
+            (Failures::rank(&found[i].3, &no_detours), i, slow)
         })
         .collect();
     todo.sort_by_key(|t| (head(&t.0), t.1));
     let mut best: Option<(Rank, usize, Failures)> = None;
-    for (floor, i, mut planner, slow) in todo {
+    for (floor, i, slow) in todo {
         if best.as_ref().is_some_and(|b| head(&floor) > head(&b.0)) {
             continue;
         }
-        let f = Failures::with_detours(&mut planner, grid, route, slow);
+        // Planned afresh rather than kept from above: one planner at a time, whatever the
+        // number of orders.
+        let f = Failures::with_detours(&mut planner_of(i), grid, route, slow);
         let rank = Failures::rank(&found[i].3, &f);
         if best.as_ref().is_none_or(|b| (rank, i) < (b.0, b.1)) {
             best = Some((rank, i, f));
