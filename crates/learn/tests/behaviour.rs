@@ -4,7 +4,7 @@
 
 use apprentice_learn::grid::{Cell, Grid};
 use apprentice_learn::learn::detour::detours;
-use apprentice_learn::learn::quality::JOIN_SLACK;
+use apprentice_learn::learn::quality::{Failures, JOIN_SLACK};
 use apprentice_learn::learn::target::JoinTargets;
 use apprentice_learn::learn::{LearnOptions, learn};
 use apprentice_learn::model::Model;
@@ -180,7 +180,6 @@ fn the_reported_quality_is_that_of_the_saved_model() {
 /// with 17 poor detours; the order the joins alone chose (4) lost 4642, with 41.
 #[test]
 fn with_no_order_behaving_the_large_l_route_keeps_its_detours() {
-    use apprentice_learn::learn::quality::Failures;
     let g = Grid::unit(100, 100).unwrap();
     let (route, model) = learned(&g, synth::l_route(&g));
     let mut p = model.planner().unwrap();

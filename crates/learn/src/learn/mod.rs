@@ -460,7 +460,7 @@ struct Searched {
     behaves: bool,
     /// How the chosen reward behaves (`None`: no order reproduces the route).
     quality: Option<Quality>,
-    /// Where it fails, when no order behaves and more than one reproduces.
+    /// Where the chosen reward fails, once measured (only when no order behaves).
     failures: Option<Failures>,
 }
 
