@@ -326,13 +326,9 @@ pub fn learn(
                 // taken unless it does not behave either and the fits' fails less.
                 let keep_fitted = found.as_mut().is_some_and(|f: &mut Searched| {
                     !s.behaves
-                        && match (f.quality.clone(), s.quality.clone()) {
-                            (Some(fq), Some(sq)) => {
-                                let ff = f.failures(&problem);
-                                let sf = s.failures(&problem);
-                                Failures::rank(&fq, &ff) < Failures::rank(&sq, &sf)
-                            }
-                            (Some(_), None) => true,
+                        && match (f.quality.is_some(), s.quality.is_some()) {
+                            (true, true) => f.rank(&problem) < s.rank(&problem),
+                            (true, false) => true,
                             _ => false,
                         }
                 });
@@ -522,20 +518,15 @@ fn search_orders(
     // taught cell (`Failures`).
     let behaves = found.last().is_some_and(|c| ok(&c.2, &c.3));
     let mut failures = None;
+    let mut pick = found.len().checked_sub(1);
     if !behaves
         && found.len() > 1
         && let Some((i, f)) = least_failing(problem, &found)
     {
-        let c = found.swap_remove(i);
-        found.clear();
-        found.push(c);
+        pick = Some(i);
         failures = Some(f);
     }
-    let chosen = if behaves {
-        found.pop()
-    } else {
-        found.into_iter().next()
-    };
+    let chosen = pick.map(|i| found.swap_remove(i));
     let quality = chosen.as_ref().map(|c| c.3.clone());
     let chosen = match chosen {
         Some((o, sp, r, _)) => (o, sp, r),
@@ -566,10 +557,7 @@ fn least_failing(
     found: &[(Option<u32>, RewardSpace, exact::OrderResult, Quality)],
 ) -> Option<(usize, Failures)> {
     let (grid, route) = (problem.grid, problem.route);
-    let planner_of = |i: usize| {
-        let (_, space, r, _) = &found[i];
-        Planner::new(*grid, space.table(&r.coeffs), problem.gamma, route.goal())
-    };
+    let planner_of = |i: usize| planner_for(problem, &found[i].1, &found[i].2.coeffs);
     // The first four keys: those the detours can only add to.
     let head = |r: &Rank| (r.0, r.1, r.2, r.3);
     let mut todo: Vec<(Rank, usize, usize)> = (0..found.len())
@@ -600,22 +588,31 @@ fn least_failing(
     best.map(|(_, i, f)| (i, f))
 }
 
+/// A planner holding the reward `coeffs` of `space`.
+fn planner_for(problem: &exact::Problem, space: &RewardSpace, coeffs: &[f64]) -> Planner {
+    Planner::new(
+        *problem.grid,
+        space.table(coeffs),
+        problem.gamma,
+        problem.route.goal(),
+    )
+}
+
 impl Searched {
-    /// Where the chosen reward fails (measured now if the search did not).
-    fn failures(&mut self, problem: &exact::Problem) -> Failures {
-        if let Some(f) = self.failures {
-            return f;
-        }
-        let (_, space, r) = &self.chosen;
-        let mut planner = Planner::new(
-            *problem.grid,
-            space.table(&r.coeffs),
-            problem.gamma,
-            problem.route.goal(),
-        );
-        let f = Failures::measure(&mut planner, problem.grid, problem.route);
+    /// The chosen reward's [`Failures::rank`] (its failures measured now if the search did
+    /// not); `None` when no order reproduces the route.
+    fn rank(&mut self, problem: &exact::Problem) -> Option<Rank> {
+        let q = self.quality.as_ref()?;
+        let f = match self.failures {
+            Some(f) => f,
+            None => {
+                let (_, space, r) = &self.chosen;
+                let mut planner = planner_for(problem, space, &r.coeffs);
+                Failures::measure(&mut planner, problem.grid, problem.route)
+            }
+        };
         self.failures = Some(f);
-        f
+        Some(Failures::rank(q, &f))
     }
 }
 
