@@ -1,8 +1,13 @@
-//! Cells and the arena grid: the one place that turns world coordinates into cells and back.
+//! Cells and the arena grid of the control cores: compact `u16` cells for the 20 ms loop.
 //!
 //! Cells are `(col, row)`, `(0,0)` at the arena's `(xmin, ymin)` corner,
 //! `col = floor((x − xmin)/cell_w)`, `row = floor((y − ymin)/cell_h)`; moves are the 4 neighbours.
+//! World points become cells (and cells centres) through the learner's grid
+//! ([`crate::learn::grid::Grid`]), the one implementation of that convention: a pose the robot
+//! records while teaching falls into the same cell the learner cleans it into, including a
+//! point on the far edge of the arena (the last cell: the closed rectangle is covered).
 
+use crate::learn::grid::{Arena, Cell as LearnCell, Grid as LearnGrid};
 use std::fmt;
 
 /// A grid cell, `(col, row)`.
@@ -37,14 +42,10 @@ impl fmt::Display for Cell {
 /// assume positive, finite cell sizes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Grid {
-    xmin: f64,
-    ymin: f64,
-    xmax: f64,
-    ymax: f64,
     nx: u16,
     ny: u16,
-    cell_w: f64,
-    cell_h: f64,
+    /// The same arena and cell counts: every world ↔ cell mapping goes through it.
+    cells: LearnGrid,
 }
 
 /// Why a grid cannot be built.
@@ -91,16 +92,24 @@ impl Grid {
         if nx < 2 || ny < 2 {
             return Err(GridError::TooFewCells);
         }
-        Ok(Self {
+        let arena = Arena {
             xmin,
             ymin,
             xmax,
             ymax,
-            nx,
-            ny,
-            cell_w: (xmax - xmin) / f64::from(nx),
-            cell_h: (ymax - ymin) / f64::from(ny),
-        })
+        };
+        let cells = LearnGrid::new(u32::from(nx), u32::from(ny), arena).map_err(|e| match e {
+            // Finite and ordered bounds were checked above: only cells too narrow for
+            // floating point, or more cells than the learner takes, are left.
+            crate::learn::grid::GridError::Size { .. } => GridError::TooManyCells,
+            crate::learn::grid::GridError::Arena(_) => GridError::EmptyArena,
+        })?;
+        Ok(Self { nx, ny, cells })
+    }
+
+    /// The learner's grid of the same arena and cells.
+    pub fn learn_grid(&self) -> LearnGrid {
+        self.cells
     }
 
     pub fn nx(&self) -> u16 {
@@ -122,42 +131,38 @@ impl Grid {
     }
 
     pub fn cell_width(&self) -> f64 {
-        self.cell_w
+        self.cells.cell_w()
     }
 
     pub fn cell_height(&self) -> f64 {
-        self.cell_h
+        self.cells.cell_h()
     }
 
     /// `(xmin, ymin, xmax, ymax)` in metres.
     pub fn bounds(&self) -> (f64, f64, f64, f64) {
-        (self.xmin, self.ymin, self.xmax, self.ymax)
+        let a = self.cells.arena();
+        (a.xmin, a.ymin, a.xmax, a.ymax)
     }
 
     pub fn contains(&self, cell: Cell) -> bool {
         cell.col < self.nx && cell.row < self.ny
     }
 
-    /// The cell holding the world point, or `None` outside the arena (or for NaN).
-    /// The upper bounds belong to no cell, exactly as the contract's `floor` says.
+    /// The cell holding the world point, or `None` outside the closed arena (or for NaN). A
+    /// point on the far edge (`x == xmax`, `y == ymax`) is in the last cell.
     pub fn cell_of(&self, x: f64, y: f64) -> Option<Cell> {
-        let c = ((x - self.xmin) / self.cell_w).floor();
-        let r = ((y - self.ymin) / self.cell_h).floor();
-        // Written as positive tests so that NaN falls through to `None`.
-        if c >= 0.0 && c < f64::from(self.nx) && r >= 0.0 && r < f64::from(self.ny) {
-            // In range of u16 by the test above.
-            Some(Cell::new(c as u16, r as u16))
-        } else {
-            None
-        }
+        let c = self.cells.cell_of(x, y)?;
+        // In range of u16: the learner's cell is inside this grid of u16 counts.
+        Some(Cell::new(
+            u16::try_from(c.col).ok()?,
+            u16::try_from(c.row).ok()?,
+        ))
     }
 
     /// World coordinates of the centre of `cell` (also defined for cells outside the grid).
     pub fn centre(&self, cell: Cell) -> (f64, f64) {
-        (
-            self.xmin + (f64::from(cell.col) + 0.5) * self.cell_w,
-            self.ymin + (f64::from(cell.row) + 0.5) * self.cell_h,
-        )
+        self.cells
+            .centre(LearnCell::new(u32::from(cell.col), u32::from(cell.row)))
     }
 
     /// Dense index of an in-grid cell, `row · nx + col`.
@@ -179,7 +184,24 @@ mod tests {
         assert_eq!(g.cell_of(-0.01, 2.99), Some(Cell::new(0, 0)));
         assert_eq!(g.cell_of(0.0, 3.0), Some(Cell::new(1, 1)));
         assert_eq!(g.cell_of(2.999, 3.999), Some(Cell::new(3, 1)));
-        assert_eq!(g.cell_of(3.0, 3.0), None, "xmax belongs to no cell");
+        assert_eq!(
+            g.cell_of(3.0, 3.0),
+            Some(Cell::new(3, 1)),
+            "xmax: the last cell"
+        );
+        assert_eq!(
+            g.cell_of(3.0, 4.0),
+            Some(Cell::new(3, 1)),
+            "the far corner too"
+        );
+        assert_eq!(g.cell_of(3.001, 3.0), None);
+        assert_eq!(g.cell_of(0.0, 4.001), None);
+        // Just inside the far edge, where `(x − xmin)/cell_w` rounds up to `nx`: still the
+        // last cell, as the learner cleaning a recorded track says (not "outside").
+        let edge = Grid::new(0.0, 0.0, 3.3, 1.0, 3, 2).unwrap();
+        let x = 3.2999999999999994;
+        assert!(x < 3.3 && (x / edge.cell_width()).floor() == 3.0);
+        assert_eq!(edge.cell_of(x, 0.25), Some(Cell::new(2, 0)));
         assert_eq!(g.cell_of(-1.001, 3.0), None);
         assert_eq!(g.cell_of(f64::NAN, 3.0), None);
         assert_eq!(g.centre(Cell::new(3, 1)), (2.5, 3.5));

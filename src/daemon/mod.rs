@@ -157,7 +157,8 @@ impl Daemon {
         let grid = c
             .grid()
             .map_err(|e| DaemonError::Config(format!("arena/grid: {e}")))?;
-        let learn_grid = setup::learn_grid(c).map_err(DaemonError::Config)?;
+        // The learner works on the same grid: one mapping of poses to cells.
+        let learn_grid = grid.learn_grid();
         let localizer = setup::localizer(c).map_err(DaemonError::Config)?;
         let state = StateDir::new(&c.state.dir);
         state.create().map_err(DaemonError::State)?;

@@ -5,7 +5,6 @@ use std::time::Duration;
 
 use crate::config::{Basis, Config, Method, Order};
 use crate::learn::basis::BasisKind;
-use crate::learn::grid::{Arena, Grid as LearnGrid};
 use crate::learn::learn::{LearnOptions, Method as LearnMethod, OrderChoice};
 use crate::localize::{
     AngleSign, LandmarkEntry, LandmarkMap, Localizer, LocalizerConfig, MapError, Mount,
@@ -69,21 +68,6 @@ pub fn localizer(c: &Config) -> Result<Option<Localizer>, String> {
     Localizer::new(localizer_config(c), map)
         .map(Some)
         .map_err(|e| e.to_string())
-}
-
-/// The learner's grid (the same arena and cell counts as the control grid).
-pub fn learn_grid(c: &Config) -> Result<LearnGrid, String> {
-    LearnGrid::new(
-        c.grid.nx,
-        c.grid.ny,
-        Arena {
-            xmin: c.arena.xmin,
-            ymin: c.arena.ymin,
-            xmax: c.arena.xmax,
-            ymax: c.arena.ymax,
-        },
-    )
-    .map_err(|e| e.to_string())
 }
 
 /// The learner's options from `[learning]`.
@@ -152,7 +136,7 @@ mod tests {
         let loc = localizer(&c).unwrap().expect("the example has landmarks");
         assert_eq!(loc.map().len(), 4);
         assert_eq!(loc.config().geometry.angle_sign, AngleSign::Negated);
-        let g = learn_grid(&c).unwrap();
+        let g = c.grid().unwrap().learn_grid();
         assert_eq!((g.nx(), g.ny()), (10, 10));
         let o = learn_options(&c);
         assert_eq!(o.order, OrderChoice::Auto { max: Some(8) });
