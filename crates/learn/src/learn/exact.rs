@@ -416,6 +416,8 @@ pub(crate) struct Learner<'p, 'a> {
     /// Kept as the fits take them (column by column, see [`super::hinge::Rows`]), each
     /// fit setting the weights afresh.
     row_cache: std::cell::RefCell<super::hinge::Rows>,
+    /// The fits' working buffers, kept across fits and orders.
+    fit_scratch: super::hinge::Scratch,
     /// See [`Learner::perturb`].
     jitter: Option<crate::rng::SplitMix64>,
 }
@@ -494,6 +496,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             carry: None,
             tree_cache: Default::default(),
             row_cache: Default::default(),
+            fit_scratch: Default::default(),
             jitter: perturb.map(crate::rng::SplitMix64::new),
         }
     }
@@ -820,7 +823,8 @@ impl<'p, 'a> Learner<'p, 'a> {
             let mut fit_rows = super::hinge::Rows::with_capacity(space.dim(), rows.len());
             self.dense_rows(space, rows, Mode::Margin, &mut |_, g| fit_rows.push(g, 1.0));
             let t0 = self.timer.now();
-            let fit = super::hinge::fit(&fit_rows, &start, REALISE_LAMBDA);
+            let fit =
+                super::hinge::fit_with(&fit_rows, &start, REALISE_LAMBDA, &mut self.fit_scratch);
             self.work.fits += 1;
             self.work.nanos += self.timer.now().saturating_sub(t0).as_nanos();
             let Some(mut fit) = fit else { return Ok(None) };
@@ -909,7 +913,7 @@ impl<'p, 'a> Learner<'p, 'a> {
             let t0 = self.timer.now();
             // `λ` in the units of the margin-1 coefficients (of order `1/t*`).
             let lambda = FIT_LAMBDA * self.last_margin * self.last_margin;
-            let fit = super::hinge::fit(&fit_rows, start, lambda);
+            let fit = super::hinge::fit_with(&fit_rows, start, lambda, &mut self.fit_scratch);
             drop(fit_rows);
             self.work.fits += 1;
             self.work.nanos += self.timer.now().saturating_sub(t0).as_nanos();

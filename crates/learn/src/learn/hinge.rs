@@ -191,15 +191,78 @@ pub struct Fit {
     pub steps: usize,
 }
 
+/// The working buffers of [`fit_with`], kept from one fit to the next: a learn solves dozens
+/// of fits over row sets of about the same size, and then only the first allocates (and
+/// zeroes) anything of the rows' size. Every buffer is written before it is read, so what a
+/// fit leaves in them never reaches the next.
+#[derive(Debug, Default)]
+pub struct Scratch {
+    /// One row's `g`, gathered from the columns for the normal equations.
+    g: Vec<f64>,
+    /// `z_r = b_r + g_r·α` per row.
+    z: Vec<f64>,
+    /// `g_r·δ` per row, `δ` the Newton step.
+    slope: Vec<f64>,
+    /// Which rows miss at `α` (`z_r > 0`), and which the normal equations hold: bit `r % 64`
+    /// of word `r / 64`. As bits, a step finds the rows that changed side a word at a time.
+    on: Vec<u64>,
+    active: Vec<u64>,
+    /// The rows that miss at the end of the step (`z_r + s_r > 0`).
+    on_after: Vec<u64>,
+    /// The normal equations of the active rows, `H = Σ w g gᵀ` (row-major; only the upper
+    /// triangle is read), kept from step to step: a Newton step changes which rows miss for a
+    /// few rows only, so only those are added or taken out.
+    hess: Vec<f64>,
+    /// The matrix factorised at each step (`H` with the ridge), column-major, refilled each
+    /// step.
+    factor: Vec<f64>,
+    /// Rows whose side of the hinge changes within the step, for the line search.
+    switching: Vec<usize>,
+    /// Rows active throughout the step.
+    on_rows: Vec<usize>,
+    breaks: Vec<(f64, usize)>,
+    /// Rows whose side of the hinge changed since the normal equations were summed.
+    flips: Vec<usize>,
+}
+
+impl Scratch {
+    /// Sizes the buffers for `m` rows over `d` coefficients.
+    fn size_for(&mut self, d: usize, m: usize) {
+        let words = m.div_ceil(64);
+        self.g.resize(d, 0.0);
+        self.z.resize(m, 0.0);
+        self.slope.resize(m, 0.0);
+        self.on.resize(words, 0);
+        self.on_after.resize(words, 0);
+        // The one buffer read before a step writes it (which rows changed side at the first
+        // step; that step rebuilds the normal equations whatever it says).
+        self.active.clear();
+        self.active.resize(words, 0);
+        self.hess.resize(d * d, 0.0);
+        self.factor.resize(d * d, 0.0);
+        self.switching.resize(m, 0);
+        self.on_rows.resize(m, 0);
+        self.flips.resize(m, 0);
+        self.breaks.clear();
+        self.breaks.reserve(m);
+    }
+}
+
 /// Minimises `Σ_r w_r max(0, 1 + g_r·α)² + λ‖α‖²` from `start` (`λ > 0`). `None` when the
 /// normal equations cannot be factorised (rows with non-finite entries).
 pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
+    fit_with(rows, start, lambda, &mut Scratch::default())
+}
+
+/// [`fit`] in the buffers of `scratch` (the same result, to the last bit).
+pub fn fit_with(rows: &Rows, start: &[f64], lambda: f64, scratch: &mut Scratch) -> Option<Fit> {
+    scratch.size_for(rows.d, rows.len());
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { fit_avx2(rows, start, lambda) };
+        return unsafe { fit_avx2(rows, start, lambda, scratch) };
     }
-    fit_any(rows, start, lambda)
+    fit_any(rows, start, lambda, scratch)
 }
 
 /// [`fit`] compiled for AVX2: the row loops run four entries at a time instead of two. The
@@ -207,44 +270,39 @@ pub fn fit(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
 /// last bit as on any other CPU.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn fit_avx2(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
-    fit_any(rows, start, lambda)
+fn fit_avx2(rows: &Rows, start: &[f64], lambda: f64, scratch: &mut Scratch) -> Option<Fit> {
+    fit_any(rows, start, lambda, scratch)
 }
 
+/// The fit, in `scratch` sized by [`Scratch::size_for`].
 #[inline(always)]
-fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
+fn fit_any(rows: &Rows, start: &[f64], lambda: f64, scratch: &mut Scratch) -> Option<Fit> {
     let d = rows.d;
     let m = rows.len();
     let mut alpha = DVector::from_column_slice(start);
-    // One row's `g`, gathered from the columns for the normal equations.
-    let mut g = vec![0.0; d];
-    let mut z = vec![0.0; m];
-    let mut slope = vec![0.0; m];
-    // Which rows miss at `α` (`z_r > 0`), and which the normal equations hold: bit `r % 64`
-    // of word `r / 64`. As bits, a step finds the rows that changed side a word at a time.
-    let words = m.div_ceil(64);
-    let mut on = vec![0_u64; words];
-    let mut active = vec![0_u64; words];
-    // The rows that miss at the end of the step (`z_r + s_r > 0`).
-    let mut on_after = vec![0_u64; words];
-    // The normal equations of the active rows, `H = Σ w g gᵀ` (row-major; only the upper
-    // triangle is read) and `b = −Σ w b_r g`, kept from step to step: a Newton step changes
-    // which rows miss for a few rows only, so only those are added or taken out.
-    let mut hess = vec![0.0; d * d];
-    // The matrix factorised at each step (`H` with the ridge), column-major, refilled each
-    // step.
-    let mut factor = vec![0.0; d * d];
+    let Scratch {
+        g,
+        z,
+        slope,
+        on,
+        active,
+        on_after,
+        hess,
+        factor,
+        switching,
+        on_rows,
+        breaks,
+        flips,
+    } = scratch;
+    let (g, z, slope) = (&mut g[..d], &mut z[..m], &mut slope[..m]);
+    let (on, active, on_after) = (&mut on[..], &mut active[..], &mut on_after[..]);
+    let (hess, factor) = (&mut hess[..d * d], &mut factor[..d * d]);
+    let (switching, on_rows, flips) = (&mut switching[..m], &mut on_rows[..m], &mut flips[..m]);
+    // `b = −Σ w b_r g` of the normal equations.
     let mut b = DVector::<f64>::zeros(d);
     // The gradient, then (solved in place) the Newton step.
     let mut delta = DVector::<f64>::zeros(d);
     let mut built = false;
-    // Rows whose side of the hinge changes within the step, for the line search.
-    let mut switching = vec![0_usize; m];
-    // Rows active throughout the step.
-    let mut on_rows = vec![0_usize; m];
-    let mut breaks: Vec<(f64, usize)> = Vec::with_capacity(m);
-    // Rows whose side of the hinge changed since the normal equations were summed.
-    let mut flips = vec![0_usize; m];
     let mut steps = 0;
     let mut full = false;
     // Large bases (high orders, where the shaping rarely settles anyway and the LPs take
@@ -260,15 +318,15 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         // and recomputed now and then so that rounding cannot build up.
         if steps % RECOMPUTE == 1 {
             z.copy_from_slice(&rows.b);
-            rows.add_product(alpha.as_slice(), &mut z);
+            rows.add_product(alpha.as_slice(), z);
         }
         // The rows that miss at `α`, and those whose side changed, in row order.
-        positive_bits(m, |r| z[r], &mut on);
+        positive_bits(m, |r| z[r], on);
         let mut changed = 0;
         let mut on_count = 0;
-        for (k, (&now, &held)) in on.iter().zip(&active).enumerate() {
+        for (k, (&now, &held)) in on.iter().zip(active.iter()).enumerate() {
             on_count += now.count_ones() as usize;
-            push_bits(now ^ held, 64 * k, &mut flips, &mut changed);
+            push_bits(now ^ held, 64 * k, flips, &mut changed);
         }
         let flips = &flips[..changed];
         if changed == 0 && full {
@@ -282,13 +340,13 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         if rebuild {
             hess.fill(0.0);
             b.fill(0.0);
-            active.copy_from_slice(&on);
+            active.copy_from_slice(on);
             for (k, &held) in active.iter().enumerate() {
                 let mut bits = held;
                 while bits != 0 {
                     let r = 64 * k + bits.trailing_zeros() as usize;
                     bits &= bits - 1;
-                    accumulate(&mut hess, b.as_mut_slice(), rows, r, 1.0, &mut g);
+                    accumulate(hess, b.as_mut_slice(), rows, r, 1.0, g);
                 }
             }
         } else {
@@ -296,7 +354,7 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
                 let (k, bit) = (r / 64, 1_u64 << (r % 64));
                 let sign = if active[k] & bit != 0 { -1.0 } else { 1.0 };
                 active[k] ^= bit;
-                accumulate(&mut hess, b.as_mut_slice(), rows, r, sign, &mut g);
+                accumulate(hess, b.as_mut_slice(), rows, r, sign, g);
             }
         }
         built = true;
@@ -325,11 +383,11 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         }
         let mut mu = 0.0;
         loop {
-            factor.copy_from_slice(&hess);
+            factor.copy_from_slice(hess);
             for i in 0..d {
                 factor[i * d + i] += lambda + mu;
             }
-            if super::cholesky::factor(&mut factor, d) {
+            if super::cholesky::factor(factor, d) {
                 break;
             }
             if mu == 0.0 {
@@ -340,7 +398,7 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
                 return None;
             }
         }
-        super::cholesky::solve(&factor, d, delta.as_mut_slice());
+        super::cholesky::solve(factor, d, delta.as_mut_slice());
         delta.neg_mut();
         if !delta.iter().all(|x| x.is_finite()) {
             return None;
@@ -351,14 +409,14 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         let dd = delta.dot(&delta);
         let (mut c1, mut c2) = (lambda * ad, lambda * dd);
         let (mut f_const, mut f_lin, mut f_quad) = (0.0, 0.0, 0.0);
-        rows.set_product(delta.as_slice(), &mut slope);
+        rows.set_product(delta.as_slice(), slope);
         // Two lists, each in row order: the rows active throughout the step, and those
         // that switch side within it. The sums then run over the first.
-        positive_bits(m, |r| z[r] + slope[r], &mut on_after);
+        positive_bits(m, |r| z[r] + slope[r], on_after);
         let (mut n_on, mut n_sw) = (0, 0);
-        for (k, (&at0, &at1)) in on.iter().zip(&on_after).enumerate() {
-            push_bits(at0 & at1, 64 * k, &mut on_rows, &mut n_on);
-            push_bits(at0 ^ at1, 64 * k, &mut switching, &mut n_sw);
+        for (k, (&at0, &at1)) in on.iter().zip(on_after.iter()).enumerate() {
+            push_bits(at0 & at1, 64 * k, on_rows, &mut n_on);
+            push_bits(at0 ^ at1, 64 * k, switching, &mut n_sw);
         }
         for &r in &on_rows[..n_on] {
             let (zr, sl, w) = (z[r], slope[r], rows.w[r]);
@@ -369,7 +427,7 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
             f_quad += w * sl * sl;
         }
         let switching = &switching[..n_sw];
-        let tau = line_search(&z, &slope, &rows.w, switching, (c1, c2), &mut breaks);
+        let tau = line_search(z, slope, &rows.w, switching, (c1, c2), breaks);
         // The objective before and after the step.
         let objective_at = |t: f64| -> f64 {
             let mut f = f_const + t * f_lin + t * t * f_quad;
@@ -385,7 +443,7 @@ fn fit_any(rows: &Rows, start: &[f64], lambda: f64) -> Option<Fit> {
         for (a, &dl) in alpha.iter_mut().zip(delta.iter()) {
             *a += tau * dl;
         }
-        for (zr, sl) in z.iter_mut().zip(&slope) {
+        for (zr, sl) in z.iter_mut().zip(slope.iter()) {
             *zr += tau * sl;
         }
         full = tau >= 1.0 - 1e-9;
@@ -733,10 +791,12 @@ mod tests {
     }
 
     /// The fit built for AVX2 gives the plain build's result to the last bit (the 10×10
-    /// learn's outcome hangs on rounding: a CPU must not change it).
+    /// learn's outcome hangs on rounding: a CPU must not change it), and so does a fit in
+    /// buffers a fit of other rows (more, fewer, another dimension) left behind.
     #[test]
-    fn the_avx2_build_gives_the_same_bits() {
+    fn the_avx2_build_and_reused_buffers_give_the_same_bits() {
         let mut rng = crate::rng::SplitMix64::new(5);
+        let mut shared = Scratch::default();
         for case in 0..20 {
             let d = 1 + rng.below(20) as usize;
             let mut rows = Rows::new(d);
@@ -745,10 +805,21 @@ mod tests {
                 rows.push_offset(rng.unit() * 2.0 - 0.5, &g, 0.1 + rng.unit() * 1e3);
             }
             let start: Vec<f64> = (0..d).map(|_| rng.unit() - 0.5).collect();
-            let plain = fit_any(&rows, &start, 1e-6).unwrap();
+            let mut fresh = Scratch::default();
+            fresh.size_for(d, rows.len());
+            let plain = fit_any(&rows, &start, 1e-6, &mut fresh).unwrap();
             let dispatched = fit(&rows, &start, 1e-6).unwrap();
             assert_eq!(plain.alpha, dispatched.alpha, "case {case}");
             assert_eq!(plain.steps, dispatched.steps, "case {case}");
+            let reused = fit_with(&rows, &start, 1e-6, &mut shared).unwrap();
+            assert_eq!(
+                reused.alpha, dispatched.alpha,
+                "case {case}, reused buffers"
+            );
+            assert_eq!(
+                reused.steps, dispatched.steps,
+                "case {case}, reused buffers"
+            );
         }
     }
 
