@@ -574,17 +574,20 @@ impl Planner {
         self.active.clear();
         for s in 0..self.grid.len() {
             let keep = self.base_pol[s];
-            self.pol[s] = if self.blocked[s] {
-                NO_ACTION
-            } else if s == self.goal {
+            if self.blocked[s] {
+                // Not solved (as in a re-plan): no move, the value of staying.
+                self.pol[s] = NO_ACTION;
+                self.v[s] = self.rewards.stay[s] / (1.0 - self.gamma);
+                continue;
+            }
+            self.pol[s] = if s == self.goal {
                 STAY
             } else if keep < 4 && self.target(s, keep as usize).is_some() {
                 keep
             } else {
                 self.best_action(s).0
             };
-            // As before the upstream restriction: every cell evaluated (a blocked one at the
-            // value of staying), every free one improved.
+            // As before the upstream restriction: every free cell evaluated and improved.
             self.active.push(s as u32);
         }
         self.iterate();
@@ -704,7 +707,7 @@ impl Planner {
     }
 
     /// Policy iteration on `self.pol`/`self.v` over the `active` cells (the others' values
-    /// are final) until no cell improves. The improvement sweep writes each cell's new value
+    /// are final; a blocked cell is never active) until no cell improves. The improvement sweep writes each cell's new value
     /// as it goes (Gauss–Seidel), so a cell later in the sweep — upstream, in a re-plan's
     /// order — sees the change at once: about half the sweeps. It still ends only on a sweep
     /// that changes nothing, right after an exact evaluation, so the policy is greedy for its
@@ -721,7 +724,8 @@ impl Planner {
             let mut changed = false;
             for i in 0..self.active.len() {
                 let s = self.active[i] as usize;
-                if s == self.goal || self.blocked[s] {
+                debug_assert!(!self.blocked[s], "a blocked cell is never solved");
+                if s == self.goal {
                     continue;
                 }
                 let cur = self.pol[s];
@@ -742,7 +746,7 @@ impl Planner {
                 // it: its own move's value is unchanged and its others' can only have fallen.)
                 for i in 0..self.active.len() {
                     let s = self.active[i] as usize;
-                    if s != self.goal && !self.blocked[s] {
+                    if s != self.goal {
                         self.pol[s] = self.tie[s];
                     }
                 }
@@ -756,7 +760,7 @@ impl Planner {
         self.evaluate();
         for i in 0..self.active.len() {
             let s = self.active[i] as usize;
-            if s != self.goal && !self.blocked[s] {
+            if s != self.goal {
                 self.pol[s] = self.best_action(s).0;
             }
         }
