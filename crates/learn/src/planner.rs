@@ -707,11 +707,11 @@ impl Planner {
     }
 
     /// Policy iteration on `self.pol`/`self.v` over the `active` cells (the others' values
-    /// are final; a blocked cell is never active) until no cell improves. The improvement sweep writes each cell's new value
-    /// as it goes (Gauss–Seidel), so a cell later in the sweep — upstream, in a re-plan's
-    /// order — sees the change at once: about half the sweeps. It still ends only on a sweep
-    /// that changes nothing, right after an exact evaluation, so the policy is greedy for its
-    /// own exact values: optimal.
+    /// are final; a blocked cell is never active) until no cell improves. The improvement
+    /// sweep writes each cell's new value as it goes (Gauss–Seidel), so a cell later in the
+    /// sweep — upstream, in a re-plan's order — sees the change at once: about half the
+    /// sweeps. It still ends only on a sweep that changes nothing, right after an exact
+    /// evaluation, so the policy is greedy for its own exact values: optimal.
     fn iterate(&mut self) {
         let n = self.grid.len();
         // Each improving sweep raises the value of at least one cell by more than the
