@@ -140,6 +140,34 @@ fn the_full_sim_teaches_learns_and_drives_all_three_runs_to_the_goal() {
     assert!(l["total_ms"].as_f64().unwrap() > 0.0);
     assert!(l["lp_ms"].as_f64().unwrap() > 0.0);
     assert_eq!(cells(&l["demo_cells"]), taught);
+    // All of it: what `apprentice learn` prints for the same demonstration.
+    for key in [
+        "method",
+        "reward",
+        "gamma",
+        "lp_solves",
+        "shaping_fits",
+        "orders_tried",
+        "lowest_order",
+        "margin",
+        "shaped",
+        "converged",
+        "position_only",
+        "quality",
+        "cleaning",
+        "model",
+    ] {
+        assert!(
+            l.get(key).is_some(),
+            "the learn summary has no `{key}`: {l}"
+        );
+    }
+    assert!(l["cleaning"]["samples"].as_u64().unwrap() > 100, "{l}");
+    assert!(
+        l["model"].as_str().unwrap().ends_with("model.json"),
+        "{}",
+        l["model"]
+    );
 
     let runs = s["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 3);
@@ -229,6 +257,13 @@ fn the_full_sim_teaches_learns_and_drives_all_three_runs_to_the_goal() {
     assert_eq!(on_disk["runs"], s["runs"]);
     assert_eq!(on_disk["taught_cells"], s["taught_cells"]);
 
+    // Redirected stderr carries no terminal colour codes (the WARN of the bumped corner is
+    // logged there).
+    assert!(
+        !a.stderr.contains('\u{1b}'),
+        "escape codes in redirected stderr:\n{}",
+        a.stderr
+    );
     // Progress on stderr, a line per phase.
     for phase in ["[1/4]", "[2/4]", "[3/4]", "[4/4]"] {
         assert!(

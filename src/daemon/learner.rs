@@ -18,9 +18,9 @@ use super::state_dir::{StateDir, stamp};
 use super::stop::StopSignal;
 use crate::control::mode::{LearnFailure, ModelLoadFailure, ModelSource};
 use crate::diag::{self, EventKind, LearnProgress, LearnStage};
-use crate::learn::clean::{CleanError, CleanOptions, clean_track, clean_untimed};
+use crate::learn::clean::{CleanError, CleanOptions, Cleaned, clean_track, clean_untimed};
 use crate::learn::grid::Grid as LearnGrid;
-use crate::learn::learn::{LearnError, LearnOptions, Stage, learn};
+use crate::learn::learn::{LearnError, LearnOptions, Stage, Summary, learn};
 use crate::learn::model::{Model, ModelError, write_atomic};
 
 pub struct LearnerSetup {
@@ -119,6 +119,33 @@ pub fn model_info(m: &Model) -> Option<ModelInfo> {
     })
 }
 
+/// The learn report (`apprentice learn`'s output and the daemon's `*.learn.json`): the
+/// learner's summary, what cleaning did to the `samples` recorded, and where the model went.
+pub fn learn_report(
+    summary: &Summary,
+    samples: usize,
+    cleaned: &Cleaned,
+    model: Option<&Path>,
+) -> serde_json::Value {
+    let mut json = serde_json::to_value(summary).unwrap_or(serde_json::Value::Null);
+    if let Some(obj) = json.as_object_mut() {
+        obj.insert(
+            "cleaning".into(),
+            serde_json::json!({
+                "samples": samples,
+                "outliers_dropped": cleaned.outliers.len(),
+                "gaps_bridged": cleaned.gaps_bridged,
+                "loops_removed": cleaned.loops_removed,
+            }),
+        );
+        obj.insert(
+            "model".into(),
+            model.map_or(serde_json::Value::Null, |p| p.display().to_string().into()),
+        );
+    }
+    json
+}
+
 fn learn_demo(
     setup: &LearnerSetup,
     links: &LearnerLinks,
@@ -204,8 +231,16 @@ fn learn_demo(
     let name = stamp();
     let models = setup.state.models();
     progress(links, LearnStage::Saving, 0, 0, t0, String::new());
-    // The learn report, whatever the outcome (what `apprentice learn` prints).
-    if let Ok(json) = serde_json::to_string_pretty(&learned.summary) {
+    // The learn report, whatever the outcome: what `apprentice learn` prints, with the model
+    // it went to.
+    let kept = models.join(format!("{name}.not-reproduced.json"));
+    let saved_to = if learned.summary.reproduced {
+        setup.state.model()
+    } else {
+        kept.clone()
+    };
+    let report = learn_report(&learned.summary, samples.len(), &cleaned, Some(&saved_to));
+    if let Ok(json) = serde_json::to_string_pretty(&report) {
         let report = models.join(format!("{name}.learn.json"));
         if let Err(e) = write_atomic(&report, json.as_bytes()) {
             say(
@@ -216,7 +251,6 @@ fn learn_demo(
         }
     }
     if !learned.summary.reproduced {
-        let kept = models.join(format!("{name}.not-reproduced.json"));
         let _ = learned.model.save(&kept);
         return fail(
             LearnFailure::NotReproduced,

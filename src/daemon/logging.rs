@@ -20,6 +20,21 @@ pub fn under_systemd() -> bool {
     std::env::var_os("JOURNAL_STREAM").is_some() || std::env::var_os("INVOCATION_ID").is_some()
 }
 
+/// Whether log lines on stderr get ANSI colours: only on a terminal, and not with `NO_COLOR`
+/// set (<https://no-color.org>). Redirected to a file, a pipe or a service's log, escape codes
+/// are noise in every line.
+pub fn colour_on_stderr() -> bool {
+    use std::io::IsTerminal;
+    colour_for(
+        std::io::stderr().is_terminal(),
+        std::env::var_os("NO_COLOR"),
+    )
+}
+
+fn colour_for(terminal: bool, no_color: Option<std::ffi::OsString>) -> bool {
+    terminal && no_color.is_none_or(|v| v.is_empty())
+}
+
 /// Installs the global subscriber. Returns where logs go and a warning when the journal was
 /// wanted but could not be reached (then stderr is used).
 pub fn init(cfg: &LoggingConfig) -> (Sink, Option<String>) {
@@ -55,6 +70,7 @@ pub fn init(cfg: &LoggingConfig) -> (Sink, Option<String>) {
     };
     if tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
+        .with_ansi(colour_on_stderr())
         .with_env_filter(filter)
         .try_init()
         .is_ok()
@@ -62,4 +78,18 @@ pub fn init(cfg: &LoggingConfig) -> (Sink, Option<String>) {
         crate::diag::route_iceoryx2_logs_into_tracing();
     }
     (Sink::Stderr, warning)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::colour_for;
+
+    #[test]
+    fn colours_only_on_a_terminal_without_no_color() {
+        assert!(colour_for(true, None));
+        assert!(!colour_for(false, None));
+        assert!(!colour_for(true, Some("1".into())));
+        // NO_COLOR set but empty does not count (no-color.org).
+        assert!(colour_for(true, Some("".into())));
+    }
 }

@@ -79,6 +79,7 @@ pub fn init_logging_from_env() {
     }
     let installed = tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
+        .with_ansi(crate::daemon::logging::colour_on_stderr())
         .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
         .try_init()
         .is_ok();

@@ -9,7 +9,7 @@ use crate::learn::grid::Cell as LCell;
 use crate::learn::model::Model;
 use crate::learn::svg;
 
-use super::summary::{CellPair, Learned, Summary};
+use super::summary::{CellPair, Summary};
 
 /// File names in the output directory.
 pub const DEMONSTRATION: &str = "demonstration.csv";
@@ -45,24 +45,37 @@ pub fn load_model(path: &Path) -> Result<Model, String> {
     Model::load(path).map_err(|e| format!("the daemon's model: {e}"))
 }
 
-/// The `learn` summary fields, from the model file.
-pub fn learned(m: &Model) -> Learned {
-    Learned {
-        reproduced: m.learned.reproduced,
-        method: m.learned.method.clone(),
-        basis: m.basis.name().to_string(),
-        order: m.order,
-        gamma: m.gamma,
-        coefficients: m.coefficients.clone(),
-        iterations: m.learned.iterations,
-        orders_tried: m.learned.orders_tried.clone(),
-        margin: m.learned.margin,
-        shaped: m.learned.shaped,
-        total_ms: m.learned.total_ms,
-        lp_ms: m.learned.lp_ms,
-        demo_cells: m.demo_cells.iter().map(|c| [c.col, c.row]).collect(),
-        destination: [m.destination.col, m.destination.row],
-    }
+/// The daemon's report of its newest learn (`models/*.learn.json`: what `apprentice learn`
+/// prints — the learner's summary, what cleaning did, where the model went).
+pub fn learn_report(state: &StateDir) -> Result<serde_json::Value, String> {
+    let dir = state.models();
+    let mut reports: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map_err(|e| format!("cannot read {}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.to_str().is_some_and(|s| s.ends_with(".learn.json")))
+        .collect();
+    // Names are UTC stamps: the last in order is the newest.
+    reports.sort();
+    let path = reports
+        .pop()
+        .ok_or_else(|| format!("no learn report in {}", dir.display()))?;
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The cells of a report's `demo_cells` (`[[col,row],…]`); empty where it has none.
+pub fn report_cells(report: &serde_json::Value) -> Vec<CellPair> {
+    report["demo_cells"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|c| {
+            let col = u32::try_from(c[0].as_u64()?).ok()?;
+            let row = u32::try_from(c[1].as_u64()?).ok()?;
+            Some([col, row])
+        })
+        .collect()
 }
 
 /// The newest finished demonstration in the state directory.

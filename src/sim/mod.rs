@@ -200,6 +200,15 @@ pub fn run(opts: &SimOptions, progress: &mut dyn FnMut(&str)) -> Result<Summary,
     let st = crate::daemon::StateDir::new(state.path());
     match artifacts::copy_outputs(&st, &opts.out) {
         Ok((demo, model)) => {
+            // The report names the daemon's state directory, which goes away: name the copy.
+            if let (Some(m), Some(obj)) =
+                (&model, s.learned.as_mut().and_then(|l| l.as_object_mut()))
+            {
+                obj.insert(
+                    "model".into(),
+                    opts.out.join(m).display().to_string().into(),
+                );
+            }
             s.files.demonstration = demo;
             s.files.model = model;
         }
@@ -265,22 +274,24 @@ fn script(
             op.recent_events(6)
         )
     })?;
-    let model = artifacts::load_model(&daemon.state_dir().model())?;
-    let learned = artifacts::learned(&model);
-    s.taught_cells = learned.demo_cells.clone();
+    let report = artifacts::learn_report(daemon.state_dir())?;
+    s.taught_cells = artifacts::report_cells(&report);
+    let reproduced = report["reproduced"].as_bool() == Some(true);
     progress(&format!(
         "sim: learned in {:.0} ms ({} order {}, {} iterations, reproduced: {}); taught and \
          learned in {:.1} s simulated, {:.1} s wall",
-        learned.total_ms,
-        learned.basis,
-        learned.order.map_or("-".to_string(), |o| o.to_string()),
-        learned.iterations,
-        learned.reproduced,
+        report["total_ms"].as_f64().unwrap_or(f64::NAN),
+        report["basis"].as_str().unwrap_or("?"),
+        report["order"]
+            .as_u64()
+            .map_or("-".to_string(), |o| o.to_string()),
+        report["iterations"].as_u64().unwrap_or(0),
+        reproduced,
         (sim.clock().now() - t0).as_secs_f64(),
         wall.elapsed().as_secs_f64()
     ));
-    s.learned = Some(learned);
-    if !s.learned.as_ref().is_some_and(|l| l.reproduced) {
+    s.learned = Some(report);
+    if !reproduced {
         return Err("learning: the learned policy does not reproduce the demonstration".into());
     }
 

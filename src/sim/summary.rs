@@ -11,25 +11,6 @@ pub fn pair(c: hw_mocks::Cell) -> CellPair {
     [c.col, c.row]
 }
 
-/// The learner's summary, read back from the model file the daemon wrote.
-#[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct Learned {
-    pub reproduced: bool,
-    pub method: String,
-    pub basis: String,
-    pub order: Option<u32>,
-    pub gamma: f64,
-    pub coefficients: Vec<f64>,
-    pub iterations: u32,
-    pub orders_tried: Vec<u32>,
-    pub margin: Option<f64>,
-    pub shaped: bool,
-    pub total_ms: f64,
-    pub lp_ms: f64,
-    pub demo_cells: Vec<CellPair>,
-    pub destination: CellPair,
-}
-
 /// One autonomous drive.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Run {
@@ -69,7 +50,8 @@ pub struct Files {
 pub struct Summary {
     /// The cleaned demonstration: the cells the daemon recorded and learned from.
     pub taught_cells: Vec<CellPair>,
-    pub learned: Option<Learned>,
+    /// The daemon's learn report (`apprentice learn`'s output: summary, cleaning, model).
+    pub learned: Option<serde_json::Value>,
     pub runs: Vec<Run>,
     pub seed: u64,
     pub realtime: bool,
