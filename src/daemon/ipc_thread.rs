@@ -119,7 +119,7 @@ pub fn run(
 
 struct Server {
     pending: HashMap<u32, Pending>,
-    /// An accepted `ctl load`: answered when the model has loaded (or failed to).
+    /// An accepted `ctl load-model`: answered when the model has loaded (or failed to).
     awaiting_load: Option<IncomingRequest>,
     next_id: u32,
     started: Instant,

@@ -1,6 +1,6 @@
 //! The learner thread: a finished demonstration → cleaned route → learned reward → model saved
 //! atomically → a planner for it handed to the planner thread; and model files loaded (the last
-//! good one at start, any one on `ctl load`). It may take seconds; the control loop never
+//! good one at start, any one on `ctl load-model`). It may take seconds; the control loop never
 //! waits for it — it hears the result as a message.
 //!
 //! A failed run (too short, unusable, not reproduced, solver trouble) never touches

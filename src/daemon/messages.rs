@@ -131,7 +131,7 @@ pub enum LearnerMsg {
     Learn {
         demo: PathBuf,
     },
-    /// The file of a `ctl load` request, kept until the mode machine accepts it.
+    /// The file of a `ctl load-model` request, kept until the mode machine accepts it.
     StashLoad {
         path: PathBuf,
     },

@@ -70,7 +70,7 @@ impl ModeMachine {
         self.learning_pending
     }
 
-    /// A `ctl load` was accepted and has not reported back yet.
+    /// A `ctl load-model` was accepted and has not reported back yet.
     pub fn loading(&self) -> bool {
         self.loading
     }

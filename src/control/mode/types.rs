@@ -380,7 +380,7 @@ pub enum Event {
     Hazard { hazard: Hazard, active: bool },
     /// The learning thread finished.
     LearningFinished(Result<(), LearnFailure>),
-    /// A model finished loading: the last good model at start, or after `ctl load`.
+    /// A model finished loading: the last good model at start, or after `ctl load-model`.
     ModelLoaded(Result<(), ModelLoadFailure>),
     /// The executor reached the destination.
     GoalReached,
@@ -552,7 +552,7 @@ pub enum Action {
     StartLearning,
     /// Make the named pending model the one used for planning.
     AdoptModel(ModelSource),
-    /// Load the model file of the accepted `ctl load` request, off the control thread, and report
+    /// Load the model file of the accepted `ctl load-model` request, off the control thread, and report
     /// [`Event::ModelLoaded`].
     LoadModel,
     PlaySound(Sound),
