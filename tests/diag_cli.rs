@@ -300,3 +300,82 @@ fn teleop_end_of_input_also_stops() {
     assert_eq!(child.wait().unwrap().code(), Some(0));
     assert!(d.wait_for(T, |l| l.teleop.last().is_some_and(|t| t.v == 0.0)));
 }
+
+/// `--config` is checked as `apprentice run --check` checks it: a file the daemon would
+/// refuse (an unknown key, a value out of range) is exit 78 with the daemon's message, not a
+/// search for a daemon that would never have started with it.
+#[test]
+fn clients_refuse_a_configuration_the_daemon_would_refuse() {
+    let settings = IpcSettings::isolated("ctlconf");
+    let dir = std::env::temp_dir().join(format!("apprentice-ctlconf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("apprentice.toml");
+    let f = file.to_str().unwrap();
+    for (text, key) in [
+        ("[grid]\nnx = 8\nny = 8\ncolour = 3\n", "colour"),
+        ("[learning]\ngamma = 1.0\n", "learning.gamma"),
+    ] {
+        std::fs::write(&file, text).unwrap();
+        for args in [
+            &["ctl", "status", "--config", f, "--timeout", "0.3"][..],
+            &["diag", "--once", "--config", f, "--timeout", "0.3"],
+            &["teleop", "--config", f, "--timeout", "0.3"],
+        ] {
+            let (out, _) = run(&settings, args);
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(code(&out), 78, "{args:?}: {err}");
+            assert!(
+                err.contains(key) && err.contains("apprentice.toml"),
+                "{err}"
+            );
+            assert!(out.stdout.is_empty());
+        }
+    }
+    // An accepted file goes on to look for the daemon.
+    std::fs::write(&file, "[learning]\ngamma = 0.5\n").unwrap();
+    let (out, _) = run(
+        &settings,
+        &["ctl", "status", "--config", f, "--timeout", "0.3"],
+    );
+    assert_eq!(code(&out), 69, "{}", String::from_utf8_lossy(&out.stderr));
+    std::fs::remove_dir_all(&dir).unwrap();
+    diag_common::remove_domain_leftovers(&settings);
+}
+
+/// `apprentice diag | head`: the live view's stdout closes under it; it ends quietly (exit
+/// 0), without a panic from showing the cursor again on the closed pipe.
+#[test]
+fn the_live_view_into_a_closed_pipe_ends_quietly() {
+    use std::io::Read;
+    let settings = IpcSettings::isolated("diagpipe");
+    let mut child = apprentice(&settings, &["diag", "--no-color", "--rate", "20"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = child.stdout.take().unwrap();
+    let mut first = [0u8; 16];
+    out.read_exact(&mut first).unwrap();
+    drop(out);
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed() > T {
+            let _ = child.kill();
+            panic!("diag still running {T:?} after its stdout closed");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert_eq!(status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    diag_common::remove_domain_leftovers(&settings);
+}

@@ -1,7 +1,8 @@
 //! `apprentice ctl`: one control request to the running daemon, its answer as JSON.
 //!
 //! Exit codes: 0 accepted, 1 refused by the daemon, 2 bad arguments, 69 (EX_UNAVAILABLE) no
-//! daemon reachable or no answer within `--timeout`.
+//! daemon reachable or no answer within `--timeout`, 78 (EX_CONFIG) a `--config` the daemon
+//! would refuse.
 
 use apprentice::diag::cli_args::IpcArgs;
 use apprentice::diag::payload::PATH_CAPACITY;
@@ -12,7 +13,8 @@ use std::time::Duration;
 
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "Exit status: 0 accepted, 1 refused, 2 bad arguments, 69 daemon not reachable."
+    after_help = "Exit status: 0 accepted, 1 refused, 2 bad arguments, 69 daemon not reachable, \
+78 --config refused (checked as `apprentice run --check` checks it)."
 )]
 pub struct Args {
     #[command(subcommand)]
@@ -20,7 +22,14 @@ pub struct Args {
     #[command(flatten)]
     ipc: IpcArgs,
     /// Seconds to wait for the daemon and its answer.
-    #[arg(long, default_value_t = 3.0, value_name = "SECONDS", global = true, value_parser = parse_timeout)]
+    #[arg(
+        long,
+        default_value_t = 3.0,
+        value_name = "SECONDS",
+        global = true,
+        allow_negative_numbers = true,
+        value_parser = parse_timeout
+    )]
     timeout: f64,
 }
 
@@ -38,17 +47,22 @@ enum Action {
     Reset,
     /// Mark a cell blocked and re-plan around it.
     Block {
-        /// The cell as COL,ROW.
-        #[arg(value_parser = parse_cell)]
+        /// The cell as COL,ROW (e.g. 3,4).
+        #[arg(value_parser = parse_cell, allow_hyphen_values = true)]
         cell: Cell,
     },
     /// Clear a blocked cell and re-plan.
     Unblock {
-        #[arg(value_parser = parse_cell)]
+        /// The blocked cell as COL,ROW (e.g. 3,4).
+        #[arg(value_parser = parse_cell, allow_hyphen_values = true)]
         cell: Cell,
     },
     /// Load a model file (a relative path is resolved here, not in the daemon).
-    LoadModel { path: PathBuf },
+    LoadModel {
+        /// The model file (written by `apprentice learn` or the daemon); a relative path is
+        /// taken from the current directory.
+        path: PathBuf,
+    },
     /// Ping the daemon and print its current status.
     Status,
     /// Start or stop recording both serial links into the state directory's `captures/`.
@@ -130,6 +144,9 @@ fn response_json(request: &Request, response: &Response) -> serde_json::Value {
 
 pub fn run(args: Args) -> ExitCode {
     apprentice::diag::cli_args::init_logging_from_env();
+    if let Err(code) = super::check_client_config("ctl", args.ipc.config.as_deref()) {
+        return ExitCode::from(code);
+    }
     let request = match request_of(&args.action) {
         Ok(r) => r,
         Err(e) => return bad_input(&e),
@@ -145,7 +162,7 @@ pub fn run(args: Args) -> ExitCode {
             if let Some(s) = status {
                 out["status"] = serde_json::to_value(s).unwrap_or(serde_json::Value::Null);
             }
-            println!("{out}");
+            outln!("{out}");
             if response.is_accepted() {
                 ExitCode::SUCCESS
             } else {
@@ -157,7 +174,7 @@ pub fn run(args: Args) -> ExitCode {
         // Not reachable, no answer, or the domain cannot be used from here (permissions,
         // another payload version): all mean "no daemon to talk to".
         Err(e) => {
-            eprintln!("apprentice ctl: {e}");
+            errln!("apprentice ctl: {e}");
             ExitCode::from(super::exit::UNAVAILABLE)
         }
     }
@@ -212,7 +229,7 @@ fn fresh_status(
 }
 
 fn bad_input(message: &str) -> ExitCode {
-    eprintln!("apprentice ctl: {message}");
+    errln!("apprentice ctl: {message}");
     ExitCode::from(super::exit::BAD_INPUT)
 }
 

@@ -14,7 +14,10 @@ use std::time::{Duration, Instant};
 use super::exit::UNAVAILABLE;
 
 #[derive(clap::Args, Debug)]
-#[command(after_help = "Exit status: 0 done, 2 bad arguments, 69 daemon not reachable.")]
+#[command(
+    after_help = "Exit status: 0 done, 2 bad arguments, 69 daemon not reachable, 78 --config \
+refused (checked as `apprentice run --check` checks it)."
+)]
 pub struct Args {
     /// Print one status as JSON and exit.
     #[arg(long, conflicts_with = "json")]
@@ -24,10 +27,16 @@ pub struct Args {
     #[arg(long)]
     json: bool,
     /// Redraws per second of the live view.
-    #[arg(long, default_value_t = 4.0, value_parser = parse_rate)]
+    #[arg(long, default_value_t = 4.0, allow_negative_numbers = true, value_parser = parse_rate)]
     rate: f64,
     /// Seconds to wait for the daemon (`--once`, `--json`).
-    #[arg(long, default_value_t = 3.0, value_name = "SECONDS", value_parser = parse_seconds)]
+    #[arg(
+        long,
+        default_value_t = 3.0,
+        value_name = "SECONDS",
+        allow_negative_numbers = true,
+        value_parser = parse_seconds
+    )]
     timeout: f64,
     /// No colours in the live view (also when NO_COLOR is set).
     #[arg(long)]
@@ -52,10 +61,13 @@ fn parse_seconds(s: &str) -> Result<f64, String> {
 
 pub fn run(args: Args) -> ExitCode {
     apprentice::diag::cli_args::init_logging_from_env();
+    if let Err(code) = super::check_client_config("diag", args.ipc.config.as_deref()) {
+        return ExitCode::from(code);
+    }
     let settings = match args.ipc.settings() {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("apprentice diag: {e}");
+            errln!("apprentice diag: {e}");
             return ExitCode::from(super::exit::BAD_INPUT);
         }
     };
@@ -81,7 +93,7 @@ pub fn run(args: Args) -> ExitCode {
 }
 
 fn fail(e: &DiagError) -> ExitCode {
-    eprintln!("apprentice diag: {e}");
+    errln!("apprentice diag: {e}");
     match e {
         DiagError::Settings(_) => ExitCode::from(super::exit::BAD_INPUT),
         _ => ExitCode::from(UNAVAILABLE),
@@ -98,7 +110,7 @@ fn once(node: &ClientNode, timeout: Duration) -> Result<(), DiagError> {
             waited: timeout,
         })?;
     let json = serde_json::to_string(&status).map_err(|e| DiagError::Decode(e.to_string()))?;
-    println!("{json}");
+    outln!("{json}");
     Ok(())
 }
 
@@ -139,21 +151,24 @@ fn stream_json(node: &ClientNode, timeout: Duration) -> Result<(), DiagError> {
     Ok(())
 }
 
-/// Hides the cursor while the view runs and always shows it again.
+/// Hides the cursor while the view runs and always shows it again. Neither write can fail
+/// loudly: with stdout gone (`apprentice diag | head`) there is no cursor to show.
 struct CursorGuard;
 
 impl CursorGuard {
     fn hide() -> Self {
-        print!("\x1b[?25l\x1b[2J");
-        let _ = std::io::stdout().flush();
+        let mut out = std::io::stdout().lock();
+        let _ = out
+            .write_all(b"\x1b[?25l\x1b[2J")
+            .and_then(|()| out.flush());
         Self
     }
 }
 
 impl Drop for CursorGuard {
     fn drop(&mut self) {
-        println!("\x1b[?25h");
-        let _ = std::io::stdout().flush();
+        let mut out = std::io::stdout().lock();
+        let _ = out.write_all(b"\x1b[?25h\n").and_then(|()| out.flush());
     }
 }
 

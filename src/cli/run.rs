@@ -35,14 +35,14 @@ pub fn run(args: Args) -> ExitCode {
         Err(e) => {
             // Before logging is set up (its settings are in the refused file): stderr, which
             // systemd puts in the journal.
-            eprintln!("apprentice run: configuration refused:\n{e}");
+            errln!("apprentice run: configuration refused:\n{e}");
             return ExitCode::from(super::exit::CONFIG);
         }
     };
     if args.check {
-        println!("{}: configuration accepted", args.config.display());
+        outln!("{}: configuration accepted", args.config.display());
         for w in config.warnings() {
-            println!("warning: {w}");
+            outln!("warning: {w}");
         }
         return ExitCode::SUCCESS;
     }
@@ -98,12 +98,12 @@ fn fail(e: DaemonError) -> ExitCode {
     match e {
         DaemonError::Config(m) => {
             tracing::error!("configuration refused: {m}");
-            eprintln!("apprentice run: configuration refused: {m}");
+            errln!("apprentice run: configuration refused: {m}");
             ExitCode::from(super::exit::CONFIG)
         }
         other => {
             tracing::error!("{other}");
-            eprintln!("apprentice run: {other}");
+            errln!("apprentice run: {other}");
             ExitCode::FAILURE
         }
     }

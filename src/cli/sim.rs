@@ -10,7 +10,6 @@
 
 use apprentice::config::{LogTarget, LoggingConfig};
 use apprentice::sim::{self, SimOptions};
-use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -23,7 +22,13 @@ pub struct Args {
     #[arg(long, value_name = "DIR", default_value = "out")]
     out: PathBuf,
     /// Seed of the simulated sensors' noise.
-    #[arg(long, value_name = "N", default_value_t = 1)]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 1,
+        allow_negative_numbers = true,
+        value_parser = super::whole_u64
+    )]
     seed: u64,
     /// Run at true speed (default: lockstep simulated time, as fast as the machine allows).
     #[arg(long)]
@@ -38,12 +43,10 @@ pub fn run(args: Args) -> ExitCode {
         target: LogTarget::Stderr,
     };
     let _ = apprentice::daemon::logging::init(&logging);
-    // An unusable output directory is bad input, found before anything starts.
-    if let Err(e) = std::fs::create_dir_all(&args.out) {
-        eprintln!(
-            "apprentice sim: --out {}: cannot create the output directory: {e}",
-            args.out.display()
-        );
+    // An unusable output directory (not a directory, cannot be created or written) is bad
+    // input, found before anything starts.
+    if let Err(e) = super::usable_out_dir("--out", &args.out) {
+        errln!("apprentice sim: {e}");
         return ExitCode::from(super::exit::BAD_INPUT);
     }
     let opts = SimOptions {
@@ -51,22 +54,20 @@ pub fn run(args: Args) -> ExitCode {
         seed: args.seed,
         realtime: args.realtime,
     };
-    let mut progress = |line: &str| eprintln!("{line}");
+    let mut progress = |line: &str| errln!("{line}");
     match sim::run(&opts, &mut progress) {
         Ok(summary) => {
             let json = match serde_json::to_string(&summary) {
                 Ok(j) => j,
                 Err(e) => {
-                    eprintln!("apprentice sim: cannot encode the summary: {e}");
+                    errln!("apprentice sim: cannot encode the summary: {e}");
                     return ExitCode::FAILURE;
                 }
             };
-            let mut out = std::io::stdout().lock();
-            let _ = writeln!(out, "{json}");
-            let _ = out.flush();
+            outln!("{json}");
             let all_reached =
                 !summary.runs.is_empty() && summary.runs.iter().all(|r| r.reached_goal);
-            eprintln!(
+            errln!(
                 "sim: {:.1} s simulated in {:.1} s wall; output in {}",
                 summary.sim_s,
                 summary.wall_s,
@@ -74,18 +75,18 @@ pub fn run(args: Args) -> ExitCode {
             );
             match summary.error {
                 Some(e) => {
-                    eprintln!("apprentice sim: failed: {e}");
+                    errln!("apprentice sim: failed: {e}");
                     ExitCode::FAILURE
                 }
                 None if !all_reached => {
-                    eprintln!("apprentice sim: failed: not every run reached the goal");
+                    errln!("apprentice sim: failed: not every run reached the goal");
                     ExitCode::FAILURE
                 }
                 None => ExitCode::SUCCESS,
             }
         }
         Err(e) => {
-            eprintln!("apprentice sim: {e}");
+            errln!("apprentice sim: {e}");
             ExitCode::FAILURE
         }
     }

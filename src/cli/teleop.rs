@@ -11,7 +11,6 @@ use apprentice::diag::cli_args::IpcArgs;
 use apprentice::diag::teleop_keys::{KeyDecoder, TeleopLimits, TeleopState};
 use apprentice::diag::terminal::{self, RawMode};
 use apprentice::diag::{ClientNode, DiagError, TeleopSender};
-use std::io::Write;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -20,26 +19,31 @@ use super::exit::UNAVAILABLE;
 #[derive(clap::Args, Debug)]
 #[command(
     after_help = "Keys: ↑/W faster, ↓/S slower, ←/A turn left, →/D turn right, space stop, q quit.\n\
-                        Exit status: 0 done, 2 bad arguments, 69 daemon not reachable."
+                        Exit status: 0 done, 2 bad arguments, 69 daemon not reachable, 78 --config refused."
 )]
 pub struct Args {
     /// Speed change per key press, m/s.
-    #[arg(long, default_value_t = 0.05, value_parser = positive)]
+    #[arg(long, default_value_t = 0.05, allow_negative_numbers = true, value_parser = positive)]
     v_step: f32,
     /// Turn-rate change per key press, rad/s.
-    #[arg(long, default_value_t = 0.2, value_parser = positive)]
+    #[arg(long, default_value_t = 0.2, allow_negative_numbers = true, value_parser = positive)]
     omega_step: f32,
     /// Largest speed, m/s (the daemon applies its own limits too).
-    #[arg(long, default_value_t = 0.5, value_parser = positive)]
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true, value_parser = positive)]
     v_max: f32,
     /// Largest turn rate, rad/s.
-    #[arg(long, default_value_t = 1.6, value_parser = positive)]
+    #[arg(long, default_value_t = 1.6, allow_negative_numbers = true, value_parser = positive)]
     omega_max: f32,
     /// Commands per second (at least 10, to keep the daemon's deadman fed).
-    #[arg(long, default_value_t = 20.0, value_parser = parse_rate)]
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true, value_parser = parse_rate)]
     rate: f64,
     /// Seconds to wait for the daemon at start.
-    #[arg(long, default_value_t = 3.0, value_name = "SECONDS")]
+    #[arg(
+        long,
+        default_value_t = 3.0,
+        value_name = "SECONDS",
+        allow_negative_numbers = true
+    )]
     timeout: f64,
     #[command(flatten)]
     ipc: IpcArgs,
@@ -61,15 +65,18 @@ fn parse_rate(s: &str) -> Result<f64, String> {
 
 pub fn run(args: Args) -> ExitCode {
     apprentice::diag::cli_args::init_logging_from_env();
+    if let Err(code) = super::check_client_config("teleop", args.ipc.config.as_deref()) {
+        return ExitCode::from(code);
+    }
     let settings = match args.ipc.settings() {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("apprentice teleop: {e}");
+            errln!("apprentice teleop: {e}");
             return ExitCode::from(super::exit::BAD_INPUT);
         }
     };
     if !(args.timeout.is_finite() && args.timeout > 0.0) {
-        eprintln!(
+        errln!(
             "apprentice teleop: --timeout {} is not a positive number of seconds",
             args.timeout
         );
@@ -88,7 +95,7 @@ pub fn run(args: Args) -> ExitCode {
     let (_node, mut sender) = match sender {
         Ok(v) => v,
         Err(e) => {
-            eprintln!("apprentice teleop: {e}");
+            errln!("apprentice teleop: {e}");
             return ExitCode::from(UNAVAILABLE);
         }
     };
@@ -100,7 +107,7 @@ pub fn run(args: Args) -> ExitCode {
         match RawMode::enable(stdin) {
             Ok(r) => Some(r),
             Err(e) => {
-                eprintln!("apprentice teleop: cannot put the terminal in raw mode: {e}");
+                errln!("apprentice teleop: cannot put the terminal in raw mode: {e}");
                 let _ = sender.stop();
                 return ExitCode::from(super::exit::BAD_INPUT);
             }
@@ -118,12 +125,12 @@ pub fn run(args: Args) -> ExitCode {
     let stopped = sender.stop();
     drop(raw);
     if interactive {
-        println!();
+        outln!("");
     }
     match result.and(stopped.map(|_| ())) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("apprentice teleop: {e}");
+            errln!("apprentice teleop: {e}");
             ExitCode::from(UNAVAILABLE)
         }
     }
@@ -188,8 +195,7 @@ fn drive(
 
 fn show(state: &TeleopState) {
     let (v, omega) = state.velocity();
-    print!(
+    super::write_stdout(&format!(
         "\rv {v:+.2} m/s  ω {omega:+.2} rad/s   (↑↓/WS speed, ←→/AD turn, space stop, q quit)\x1b[K"
-    );
-    let _ = std::io::stdout().flush();
+    ));
 }
