@@ -73,6 +73,11 @@ pub fn whole_u64(s: &str) -> Result<u64, String> {
     whole(s, u64::MAX)
 }
 
+/// [`whole_u64`] for `u32` options.
+pub fn whole_u32(s: &str) -> Result<u32, String> {
+    whole(s, u32::MAX.into()).and_then(|v| u32::try_from(v).map_err(|e| e.to_string()))
+}
+
 fn whole(s: &str, max: u64) -> Result<u64, String> {
     let t = s.trim();
     let digits = |v: &str| !v.is_empty() && v.bytes().all(|b| b.is_ascii_digit());
@@ -163,16 +168,16 @@ mod tests {
 
     #[test]
     fn whole_numbers_say_what_is_expected() {
-        assert_eq!(whole_u64("7"), Ok(7));
+        assert_eq!(whole_u32("7"), Ok(7));
         assert_eq!(whole_u64(" 0 "), Ok(0));
         let e = whole_u64("-1").unwrap_err();
         assert!(
             e.contains("`-1` is negative") && e.contains("from 0"),
             "{e}"
         );
-        let e = whole_u64("99999999999999999999").unwrap_err();
-        assert!(e.contains("too large"), "{e}");
-        let e = whole_u64("x").unwrap_err();
+        let e = whole_u32("99999999999").unwrap_err();
+        assert!(e.contains("too large") && e.contains("4294967295"), "{e}");
+        let e = whole_u32("x").unwrap_err();
         assert!(e.contains("`x` is not a whole number"), "{e}");
     }
 

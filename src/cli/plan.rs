@@ -22,10 +22,10 @@ pub struct Args {
     #[arg(long)]
     model: PathBuf,
     /// Start cell COL,ROW (default: the demonstration's start).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     start: Option<String>,
     /// A blocked cell COL,ROW (repeatable).
-    #[arg(long = "block")]
+    #[arg(long = "block", allow_hyphen_values = true)]
     block: Vec<String>,
     /// The daemon's configuration: the model is refused unless it was learned for the same
     /// grid and arena (as the daemon refuses it).
@@ -80,17 +80,9 @@ fn plan(args: &Args) -> Result<ExitCode, Bad> {
     let mut planner = model.planner().map_err(|e| bad(e.to_string()))?;
     let build_ms = t0.elapsed().as_secs_f64() * 1e3;
     let t1 = Instant::now();
-    let plan = planner.replan(start, &blocked).map_err(|e| match e {
-        PlanError::StartOutside(c) => bad(format!(
-            "--start {c} is outside the {}x{} grid",
-            model.grid.nx, model.grid.ny
-        )),
-        PlanError::StartBlocked(c) => bad(format!("--start {c} is one of the blocked cells")),
-        PlanError::BlockedOutside(c) => bad(format!(
-            "--block {c} is outside the {}x{} grid",
-            model.grid.nx, model.grid.ny
-        )),
-    })?;
+    let plan = planner
+        .replan(start, &blocked)
+        .map_err(|e| plan_error(e, args.start.is_some(), &model))?;
     let plan_ms = t1.elapsed().as_secs_f64() * 1e3;
     let out = serde_json::json!({
         "path": plan.path,
@@ -101,19 +93,59 @@ fn plan(args: &Args) -> Result<ExitCode, Bad> {
         "blocked": blocked,
         "destination": model.destination,
     });
-    println!("{out}");
-    if plan.reached_goal {
-        Ok(ExitCode::SUCCESS)
-    } else {
-        eprintln!(
-            "apprentice plan: the destination {} cannot be reached from {start}{}",
-            model.destination,
-            if blocked.is_empty() {
-                String::new()
-            } else {
-                format!(" with {} blocked cell(s)", blocked.len())
-            }
-        );
-        Ok(ExitCode::from(exit::UNREACHABLE))
+    outln!("{out}");
+    Ok(reached_or_not(
+        "plan",
+        &model,
+        start,
+        &blocked,
+        plan.reached_goal,
+    ))
+}
+
+/// Exit 0 when the destination is reached, else 4 with the message on stderr (`plan` and
+/// `plot` alike).
+pub(super) fn reached_or_not(
+    command: &str,
+    model: &Model,
+    start: Cell,
+    blocked: &[Cell],
+    reached: bool,
+) -> ExitCode {
+    if reached {
+        return ExitCode::SUCCESS;
+    }
+    errln!(
+        "apprentice {command}: the destination {} cannot be reached from {start}{}",
+        model.destination,
+        if blocked.is_empty() {
+            String::new()
+        } else {
+            format!(" with {} blocked cell(s)", blocked.len())
+        }
+    );
+    ExitCode::from(exit::UNREACHABLE)
+}
+
+/// A plan refused before planning (exit 2), in the flags' words; `start_given`: whether
+/// `--start` was given (else the start is the taught route's first cell).
+pub(super) fn plan_error(e: PlanError, start_given: bool, model: &Model) -> Bad {
+    let (nx, ny) = (model.grid.nx, model.grid.ny);
+    let start = |c: Cell| {
+        if start_given {
+            format!("--start {c}")
+        } else {
+            format!("the start {c} (the taught route's first cell, used when --start is not given)")
+        }
+    };
+    match e {
+        PlanError::StartOutside(c) => bad(format!("{} is outside the {nx}x{ny} grid", start(c))),
+        PlanError::StartBlocked(c) => bad(format!(
+            "{} is blocked (--block {},{})",
+            start(c),
+            c.col,
+            c.row
+        )),
+        PlanError::BlockedOutside(c) => bad(format!("--block {c} is outside the {nx}x{ny} grid")),
     }
 }
