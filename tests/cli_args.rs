@@ -160,6 +160,8 @@ fn negative_numbers_reach_the_commands_own_checks() {
     learn_refused(&dir, &["--order", "-1"], &["--order `-1`", "1 to 64"]);
     learn_refused(&dir, &["--seed", "-1"], &["--seed", "`-1` is negative"]);
     learn_refused(&dir, &["--max-order", "-3"], &["--max-order", "`-3`"]);
+    refused(&["bench", "--seed", "-1"], &["--seed", "`-1` is negative"]);
+    refused(&["bench", "--repeats", "-2"], &["--repeats", "`-2`"]);
     refused(&["sim", "--seed", "-1"], &["--seed", "`-1` is negative"]);
 }
 
@@ -184,6 +186,16 @@ fn parse_messages_name_the_option_the_value_and_what_is_expected() {
         &["--grid", "`99999999999` is too large", "2 to 256"],
     );
     assert!(!e.contains("not a whole number"), "{e}");
+    for size in ["0", "1", "4", "2000"] {
+        refused(
+            &["bench", "--sizes", size],
+            &["--sizes", &format!("`{size}`"), "from 5 to 200"],
+        );
+    }
+    refused(
+        &["bench", "--sizes", "300", "--bases", "legendre"],
+        &["--sizes `300`", "from 5 to 256"],
+    );
 }
 
 #[test]
@@ -237,7 +249,7 @@ fn learn_refuses_a_max_order_below_the_order_and_warns_of_ignored_options() {
 }
 
 #[test]
-fn learn_gamma_must_be_greater_than_0_and_less_than_1() {
+fn gamma_must_be_greater_than_0_and_less_than_1_in_learn_and_bench() {
     let dir = TempDir::new("gamma");
     for g in ["0", "1", "-0.1"] {
         learn_refused(
@@ -245,9 +257,26 @@ fn learn_gamma_must_be_greater_than_0_and_less_than_1() {
             &["--gamma", g],
             &["--gamma", "greater than 0 and less than 1"],
         );
+        refused(
+            &["bench", "--quick", "--gamma", g],
+            &["--gamma", "greater than 0 and less than 1"],
+        );
     }
-    let help = stdout(&run(&["learn", "--help"]));
-    assert!(help.contains("greater than 0 and less than 1"), "{help}");
+    for cmd in ["learn", "bench"] {
+        let help = stdout(&run(&[cmd, "--help"]));
+        assert!(
+            help.contains("greater than 0 and less than 1"),
+            "{cmd}: {help}"
+        );
+    }
+}
+
+#[test]
+fn bench_refuses_what_it_would_not_run_as_asked() {
+    refused(&["bench", "--sizes", "4"], &["--sizes `4`", "from 5"]);
+    refused(&["bench", "--repeats", "0"], &["--repeats 0"]);
+    refused(&["bench", "--step", "0"], &["--step 0", "2 or more"]);
+    refused(&["bench", "--step", "1"], &["--step 1", "2 or more"]);
 }
 
 #[test]
@@ -326,6 +355,15 @@ fn output_directories_are_checked_before_any_work() {
     refused(
         &["sim", "--out", &afile],
         &["--out", "afile", "exists and is not a directory"],
+    );
+    // Refused up front: no table printed, in well under the benchmark's time.
+    refused(
+        &["bench", "--quick", "--out", unwritable()],
+        &["--out", "`/sys`", "cannot be written"],
+    );
+    refused(
+        &["bench", "--quick", "--out", &afile],
+        &["exists and is not a directory"],
     );
     assert!(start.elapsed() < Duration::from_secs(20));
     // A directory without write permission (only meaningful when not root).
