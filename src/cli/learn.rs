@@ -378,24 +378,13 @@ fn learn_cmd(args: &Args) -> Result<ExitCode, Bad> {
     if let Some(out) = &args.out {
         learned.model.save(out).map_err(|e| bad(e.to_string()))?;
     }
-    let mut json = serde_json::to_value(&learned.summary).map_err(|e| bad(e.to_string()))?;
-    if let Some(obj) = json.as_object_mut() {
-        obj.insert(
-            "cleaning".into(),
-            serde_json::json!({
-                "samples": samples.len(),
-                "outliers_dropped": cleaned.outliers.len(),
-                "gaps_bridged": cleaned.gaps_bridged,
-                "loops_removed": cleaned.loops_removed,
-            }),
-        );
-        obj.insert(
-            "model".into(),
-            args.out
-                .as_ref()
-                .map_or(serde_json::Value::Null, |p| p.display().to_string().into()),
-        );
-    }
+    // The same report the daemon keeps of each learn (`models/<stamp>.learn.json`).
+    let json = apprentice::daemon::learner::learn_report(
+        &learned.summary,
+        samples.len(),
+        &cleaned,
+        args.out.as_deref(),
+    );
     outln!("{json}");
     if learned.summary.reproduced {
         Ok(ExitCode::SUCCESS)
