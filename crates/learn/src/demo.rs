@@ -42,6 +42,33 @@ impl fmt::Display for CsvError {
 
 impl std::error::Error for CsvError {}
 
+/// Longest piece of input quoted in a message (characters).
+pub const EXCERPT_CHARS: usize = 40;
+
+/// Input text as a message quotes it: at most [`EXCERPT_CHARS`] characters (then `…`), with
+/// control characters and invisible formatting characters (bidirectional overrides, zero-width
+/// spaces, a byte-order mark) written as `\u{..}` — so a message stays one short line of plain
+/// text whatever the file holds (a 2 MB number, NUL, terminal escape sequences).
+pub fn excerpt(s: &str) -> String {
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i == EXCERPT_CHARS {
+            out.push('…');
+            break;
+        }
+        let invisible = matches!(
+            c,
+            '\u{200b}'..='\u{200f}' | '\u{2028}'..='\u{202e}' | '\u{2060}'..='\u{2069}' | '\u{feff}'
+        );
+        if c.is_control() || invisible {
+            out.push_str(&format!("\\u{{{:x}}}", c as u32));
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
 /// Largest demonstration file accepted.
 pub const MAX_BYTES: u64 = 512 * 1024 * 1024;
 
@@ -115,11 +142,7 @@ pub fn parse_csv(text: &str, file: &str) -> Result<Vec<Sample>, CsvError> {
             None,
             format!(
                 "the header needs columns `x` and `y` (found: {})",
-                names
-                    .iter()
-                    .map(|n| n.trim())
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                header_names(&names)
             ),
         ));
     };
@@ -144,9 +167,13 @@ pub fn parse_csv(text: &str, file: &str) -> Result<Vec<Sample>, CsvError> {
                 Ok(_) => Err(err(
                     line,
                     Some(name),
-                    format!("`{raw}` is not a finite number"),
+                    format!("`{}` is not a finite number", excerpt(raw)),
                 )),
-                Err(_) => Err(err(line, Some(name), format!("`{raw}` is not a number"))),
+                Err(_) => Err(err(
+                    line,
+                    Some(name),
+                    format!("`{}` is not a number", excerpt(raw)),
+                )),
             }
         };
         out.push(Sample {
@@ -158,6 +185,21 @@ pub fn parse_csv(text: &str, file: &str) -> Result<Vec<Sample>, CsvError> {
         });
     }
     Ok(out)
+}
+
+/// The header's column names for a message: each an [`excerpt`], at most ten of them.
+fn header_names(names: &[String]) -> String {
+    const SHOWN: usize = 10;
+    let mut s = names
+        .iter()
+        .take(SHOWN)
+        .map(|n| excerpt(n.trim()))
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > SHOWN {
+        s.push_str(&format!(" and {} more", names.len() - SHOWN));
+    }
+    s
 }
 
 /// Splits one CSV line into fields (double quotes, `""` inside them for a quote).
@@ -234,5 +276,40 @@ mod tests {
                 .message
                 .contains("quoted")
         );
+    }
+
+    #[test]
+    fn quoted_input_is_cut_short_and_escaped() {
+        // A 2,000,000-digit x on line 50: the message stays short.
+        let mut text = String::from("t,x,y\n");
+        for i in 0..48 {
+            text.push_str(&format!("{},1,1\n", f64::from(i) * 0.1));
+        }
+        text.push_str(&format!("4.8,{}x,1\n", "9".repeat(2_000_000)));
+        let e = parse_csv(&text, "d.csv").unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (50, Some("x")));
+        let m = e.to_string();
+        assert!(m.len() < 200, "{} bytes", m.len());
+        assert!(
+            m.contains(&format!("`{}…` is not a number", "9".repeat(40))),
+            "{m}"
+        );
+        // NUL and an ESC sequence are written as escapes, not sent to the terminal.
+        let e = parse_csv("x,y\n1,\u{0}\u{1b}[2J\n", "d.csv").unwrap_err();
+        let m = e.to_string();
+        assert!(!m.chars().any(char::is_control), "{m:?}");
+        assert!(m.contains("`\\u{0}\\u{1b}[2J` is not a number"), "{m}");
+        // The header's names too.
+        let e = parse_csv("a\u{1b}]0;owned\u{7},b\n1,2\n", "d.csv").unwrap_err();
+        assert!(!e.to_string().chars().any(char::is_control), "{e}");
+        let wide = (0..1000)
+            .map(|i| format!("c{i}"))
+            .collect::<Vec<_>>()
+            .join(",");
+        let e = parse_csv(&format!("{wide}\n"), "d.csv").unwrap_err();
+        assert!(e.to_string().contains("and 990 more"), "{e}");
+        assert!(e.to_string().len() < 200);
+        assert_eq!(excerpt("short"), "short");
+        assert_eq!(excerpt(&"é".repeat(41)), format!("{}…", "é".repeat(40)));
     }
 }
