@@ -206,7 +206,8 @@ pub struct Summary {
     pub reproduced: bool,
     pub method: &'static str,
     pub basis: &'static str,
-    /// `null` for the indicator basis.
+    /// `null` for the indicator basis. The order used: one above the grid's larger side
+    /// gives that side's basis and is reported as it (`orders_tried` lists what was asked).
     pub order: Option<u32>,
     pub reward: &'static str,
     pub gamma: f64,
@@ -375,11 +376,16 @@ pub fn learn(
     };
     let total_ms = ms(timer.now().saturating_sub(t0).as_nanos());
     let lp_ms = ms(outcome.lp.nanos);
+    // Above the grid's larger side the Legendre degrees per axis are capped (`basis.rs`): an
+    // order above it is that order's basis, and the model and summary say the order used.
+    let side = grid.nx().max(grid.ny());
+    let used = |order: Option<u32>| order.map(|n| n.min(side));
+    let order = used(outcome.order);
     let summary = Summary {
         reproduced: quality.reproduced,
         method: opts.method.name(),
         basis: opts.basis.name(),
-        order: outcome.order,
+        order,
         reward: kind.name(),
         gamma: opts.gamma,
         coefficients: outcome.coeffs.clone(),
@@ -389,7 +395,7 @@ pub fn learn(
         lp_solves: outcome.lp.solves,
         shaping_fits: outcome.lp.fits,
         orders_tried: outcome.orders_tried.clone(),
-        lowest_order: outcome.lowest_order,
+        lowest_order: used(outcome.lowest_order),
         margin: Some(quality.margin).filter(|m| m.is_finite()),
         shaped: outcome.shaped,
         converged: outcome.converged,
@@ -400,7 +406,7 @@ pub fn learn(
     let model = Model::new(
         grid,
         opts.basis,
-        outcome.order,
+        order,
         kind,
         opts.gamma,
         outcome.coeffs,
