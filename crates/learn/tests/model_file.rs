@@ -174,3 +174,273 @@ fn saving_replaces_the_old_file_atomically() {
     let e = Model::load(&dir.join("missing.json")).unwrap_err();
     assert!(e.to_string().contains("missing.json"));
 }
+
+/// The model's file with `edit` applied to its JSON (keys sorted, one value a line), and the
+/// 1-based line of the first line containing `marker` in it.
+fn edited(m: &Model, edit: impl FnOnce(&mut serde_json::Value)) -> String {
+    let mut v: serde_json::Value = serde_json::from_str(&m.to_json()).unwrap();
+    edit(&mut v);
+    serde_json::to_string_pretty(&v).unwrap()
+}
+
+fn line_of(text: &str, marker: &str) -> usize {
+    text.lines().position(|l| l.contains(marker)).unwrap() + 1
+}
+
+fn refused(text: &str) -> String {
+    match Model::from_json(text) {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn type_errors_name_the_field_and_its_line_and_column() {
+    let m = model(11);
+    // coefficients[3] = null: the fourth line after `"coefficients": [`.
+    let text = edited(&m, |v| v["coefficients"][3] = serde_json::Value::Null);
+    let line = line_of(&text, "\"coefficients\"") + 4;
+    let e = refused(&text);
+    assert!(
+        e.contains(&format!("coefficients[3] at line {line} column ")),
+        "{e}"
+    );
+    assert!(e.contains("expected a number, found null"), "{e}");
+    // A negative cell coordinate: the cell and the coordinate are named.
+    let text = edited(&m, |v| v["demo_cells"][0][0] = (-1).into());
+    let e = refused(&text);
+    assert!(e.contains("demo_cells[0][0] at line "), "{e}");
+    assert!(e.contains("found -1"), "{e}");
+    assert!(!e.contains("u32"), "Rust type names leak: {e}");
+    let text = edited(&m, |v| v["grid"]["nx"] = (-10).into());
+    let e = refused(&text);
+    assert!(
+        e.contains(&format!(
+            "grid.nx at line {} column ",
+            line_of(&text, "\"nx\"")
+        )),
+        "{e}"
+    );
+    let text = edited(&m, |v| v["learned"]["margin"] = "x".into());
+    let e = refused(&text);
+    assert!(e.contains("learned.margin at line "), "{e}");
+    assert!(
+        e.contains("expected a number or null, found the string \"x\""),
+        "{e}"
+    );
+    // A cell of three numbers, a basis of another name, a grid that is not an object.
+    let e = refused(&edited(&m, |v| {
+        v["destination"] = serde_json::json!([1, 2, 3])
+    }));
+    assert!(e.contains("destination at line "), "{e}");
+    let e = refused(&edited(&m, |v| v["basis"] = "fourier".into()));
+    assert!(
+        e.contains("basis at line ") && e.contains("\"fourier\""),
+        "{e}"
+    );
+    let e = refused(&edited(&m, |v| v["grid"] = 10.into()));
+    assert!(
+        e.contains("grid at line ") && e.contains("an object"),
+        "{e}"
+    );
+}
+
+#[test]
+fn unknown_fields_are_refused_by_name() {
+    let m = model(12);
+    for (name, edit) in [
+        (
+            "extra",
+            Box::new(|v: &mut serde_json::Value| v["extra"] = 123.into()) as Box<dyn Fn(&mut _)>,
+        ),
+        (
+            "grid.nz",
+            Box::new(|v: &mut serde_json::Value| v["grid"]["nz"] = 3.into()),
+        ),
+        (
+            "arena.zmin",
+            Box::new(|v: &mut serde_json::Value| v["arena"]["zmin"] = 0.into()),
+        ),
+        (
+            "learned.foo",
+            Box::new(|v: &mut serde_json::Value| v["learned"]["foo"] = true.into()),
+        ),
+    ] {
+        let text = edited(&m, edit);
+        let e = Model::from_json(&text).unwrap_err();
+        assert!(matches!(e, ModelError::Format { .. }), "{e}");
+        let e = e.to_string();
+        let key = name.rsplit('.').next().unwrap();
+        assert!(
+            e.contains(&format!(
+                "{name} at line {} column ",
+                line_of(&text, &format!("\"{key}\""))
+            )),
+            "{e}"
+        );
+        assert!(e.contains("unknown field"), "{e}");
+    }
+    // A file of this version as written loads (keys in any order).
+    let text = edited(&m, |_| {});
+    assert_eq!(Model::from_json(&text).unwrap(), m);
+    // A newer writer's file with new fields is refused for its version, not its fields.
+    let text = edited(&m, |v| {
+        v["version"] = 2.into();
+        v["extra"] = 1.into();
+    });
+    assert!(matches!(
+        Model::from_json(&text),
+        Err(ModelError::Version { found: 2, .. })
+    ));
+}
+
+#[test]
+fn a_key_given_twice_is_refused() {
+    let m = model(13);
+    let text = m.to_json();
+    let twice = text.replacen("\"version\": 1,", "\"version\": 2, \"version\": 1,", 1);
+    let e = refused(&twice);
+    assert!(e.contains("version at line 3 column "), "{e}");
+    assert!(e.contains("appears twice"), "{e}");
+    let gamma = text.lines().find(|l| l.contains("\"gamma\"")).unwrap();
+    let twice = text.replacen(gamma, &format!("{gamma}\n  \"gamma\": 0.5,"), 1);
+    let e = refused(&twice);
+    assert!(
+        e.contains(&format!(
+            "gamma at line {} column ",
+            line_of(&text, "\"gamma\"") + 1
+        )),
+        "{e}"
+    );
+    let twice = text.replacen("\"nx\":", "\"nx\": 3, \"nx\":", 1);
+    assert!(refused(&twice).contains("grid.nx at line "));
+}
+
+#[test]
+fn version_zero_is_not_called_newer() {
+    let text = model(14).to_json();
+    let e = Model::from_json(&text.replacen("\"version\": 1", "\"version\": 0", 1)).unwrap_err();
+    assert!(matches!(e, ModelError::Version { found: 0, .. }), "{e}");
+    let e = e.to_string();
+    assert!(!e.contains("newer"), "{e}");
+    assert!(e.contains("no apprentice writes version 0"), "{e}");
+}
+
+#[test]
+fn order_messages_are_plain_and_give_the_usable_range() {
+    let mut m = model(15);
+    m.order = None;
+    let e = refused(&m.to_json());
+    assert!(e.contains("order null is not usable"), "{e}");
+    let side = m.grid.nx.max(m.grid.ny);
+    assert!(e.contains(&format!("from 1 to {side}")), "{e}");
+    m.order = Some(0);
+    let e = refused(&m.to_json());
+    assert!(e.contains("order 0 is not usable"), "{e}");
+    for e in [
+        &e,
+        &refused(&edited(&m, |v| v["order"] = serde_json::Value::Null)),
+    ] {
+        assert!(!e.contains("None") && !e.contains("Some("), "{e}");
+    }
+}
+
+#[test]
+fn an_indicator_model_with_an_order_is_refused() {
+    let g = Grid::unit(4, 4).unwrap();
+    let route = Route::new(&g, synth::staircase(&g, 2)).unwrap();
+    let opts = LearnOptions {
+        basis: apprentice_learn::basis::BasisKind::Indicator,
+        ..LearnOptions::default()
+    };
+    let mut m = learn(&g, &route, &opts, &mut |_| ControlFlow::Continue(()))
+        .unwrap()
+        .model;
+    assert_eq!(Model::from_json(&m.to_json()).unwrap(), m);
+    m.order = Some(5);
+    let e = refused(&m.to_json());
+    assert!(e.contains("an indicator basis has no order"), "{e}");
+    m.order = None;
+    m.coefficients.pop();
+    let e = refused(&m.to_json());
+    assert!(e.contains("but an indicator basis"), "{e}");
+}
+
+#[test]
+fn a_coefficient_too_large_to_plan_on_is_refused() {
+    let mut m = model(16);
+    m.coefficients[1] = 1e308;
+    let e = Model::from_json(&m.to_json()).unwrap_err();
+    assert!(matches!(e, ModelError::Invalid { .. }), "{e}");
+    let e = e.to_string();
+    assert!(e.contains("coefficients[1] is 1e308"), "{e}");
+    assert!(e.contains("at most 1e12"), "{e}");
+    assert!(m.planner().is_err());
+    // At the bound it plans.
+    let mut m = model(16);
+    m.coefficients[1] = apprentice_learn::model::MAX_COEFFICIENT;
+    assert!(Model::from_json(&m.to_json()).unwrap().planner().is_ok());
+}
+
+#[test]
+fn a_byte_order_mark_is_skipped_and_the_checksum_still_checks() {
+    let m = model(17);
+    let text = format!("\u{feff}{}", m.to_json());
+    assert_eq!(Model::from_json(&text).unwrap(), m);
+    let dir = tmp_dir("bom");
+    std::fs::write(dir.join("m.json"), &text).unwrap();
+    assert_eq!(Model::load(&dir.join("m.json")).unwrap(), m);
+    // A changed value behind a mark still fails the checksum.
+    let changed = text.replacen("\"gamma\": 0.9", "\"gamma\": 0.8", 1);
+    assert_ne!(changed, text);
+    assert!(matches!(
+        Model::from_json(&changed),
+        Err(ModelError::Checksum { .. })
+    ));
+}
+
+#[test]
+fn an_order_above_the_grid_is_recorded_as_the_order_used() {
+    // `--order 9` on a 5x5 grid: degrees are capped at 5 per axis, so order 5 is what is used.
+    let g = Grid::unit(5, 5).unwrap();
+    let route = Route::new(&g, synth::staircase(&g, 2)).unwrap();
+    let opts = LearnOptions {
+        order: apprentice_learn::learn::OrderChoice::Fixed(9),
+        ..LearnOptions::default()
+    };
+    let l = learn(&g, &route, &opts, &mut |_| ControlFlow::Continue(())).unwrap();
+    assert_eq!(l.summary.order, Some(5));
+    assert_eq!(l.model.order, Some(5));
+    let per_surface = if l.summary.reward == "position" { 1 } else { 5 };
+    assert_eq!(l.model.coefficients.len(), 25 * per_surface);
+    assert_eq!(Model::from_json(&l.model.to_json()).unwrap(), l.model);
+    // A file that says more than the grid's larger side is refused.
+    let mut m = l.model;
+    m.order = Some(9);
+    let e = refused(&m.to_json());
+    assert!(
+        e.contains("order 9 is not usable") && e.contains("from 1 to 5"),
+        "{e}"
+    );
+}
+
+#[test]
+fn quoted_input_in_a_model_message_is_cut_short_and_escaped() {
+    let m = model(18);
+    let long = format!("\u{1b}[31m{}", "x".repeat(100_000));
+    let e = refused(&edited(&m, |v| v["gamma"] = long.clone().into()));
+    assert!(e.len() < 300, "{} bytes: {e:.300}", e.len());
+    assert!(!e.chars().any(char::is_control), "{e:?}");
+    assert!(e.contains("\\u{1b}[31m"), "{e}");
+    let e = refused(&edited(&m, |v| v[long.as_str()] = 1.into()));
+    assert!(
+        e.len() < 600 && !e.chars().any(char::is_control),
+        "{e:.600}"
+    );
+    let e = refused(&edited(&m, |v| v["crc32"] = long.clone().into()));
+    assert!(e.contains("checksum mismatch"), "{e:.300}");
+    assert!(
+        e.len() < 300 && !e.chars().any(char::is_control),
+        "{e:.300}"
+    );
+}
