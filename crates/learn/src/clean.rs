@@ -93,6 +93,19 @@ pub enum CleanError {
         x: f64,
         y: f64,
     },
+    /// The track starts outside the arena: samples `first` to `last` (the first kept ones)
+    /// lie beyond it. Often the localisation was wrong until it jumped to the right place.
+    StartsOutside {
+        first: usize,
+        last: usize,
+        x: f64,
+        y: f64,
+    },
+    /// Every sample has the same time: speeds and gaps cannot be judged.
+    TimesDoNotAdvance {
+        last: usize,
+        t: f64,
+    },
     /// No landmark for too long.
     GapTooLong {
         from_sample: usize,
@@ -137,6 +150,23 @@ impl CleanError {
             CleanError::LeavesArena { sample, x, y } => format!(
                 "{}: the track leaves the arena at ({x:.3}, {y:.3})",
                 name(*sample)
+            ),
+            CleanError::StartsOutside { first, last, x, y } if first == last => format!(
+                "{}: the track leaves the arena: it starts outside it, at ({x:.3}, {y:.3})",
+                name(*first)
+            ),
+            CleanError::StartsOutside { first, last, x, y } => format!(
+                "{} to {}: the track leaves the arena: it starts outside it, at ({x:.3}, \
+                 {y:.3}), and stays outside up to {}",
+                name(*first),
+                name(*last),
+                name(*last)
+            ),
+            CleanError::TimesDoNotAdvance { last, t } => format!(
+                "{} to {}: every sample has the time {t} s — the timestamps do not advance, so \
+                 speeds and gaps cannot be judged (a track without times has no `t` column)",
+                name(0),
+                name(*last)
             ),
             CleanError::GapTooLong {
                 from_sample,
@@ -183,6 +213,11 @@ pub struct Cleaned {
     pub gaps_bridged: usize,
     /// Loops and excursions cut out.
     pub loops_removed: usize,
+    /// Samples whose time equals the previous sample's. Harmless (two readings within one
+    /// tick of the recorder's clock: no gap, and the jitter slack still bounds their step),
+    /// so they are kept — and counted, so that a clock that stalls shows. A track whose
+    /// times never advance at all is refused ([`CleanError::TimesDoNotAdvance`]).
+    pub repeated_times: usize,
 }
 
 /// Cleans a timed track `(t, x, y)` (seconds, metres).
@@ -230,39 +265,42 @@ fn clean(grid: &Grid, pts: &[Pt], opts: &CleanOptions) -> Result<Cleaned, CleanE
             needed: opts.min_samples.max(2),
         });
     }
+    let mut repeated_times = 0;
     for (i, p) in pts.iter().enumerate() {
         if !(p.x.is_finite() && p.y.is_finite() && p.t.is_none_or(f64::is_finite)) {
             return Err(CleanError::NotFinite { sample: i });
         }
         if i > 0
             && let (Some(t), Some(prev)) = (p.t, pts[i - 1].t)
-            && t < prev
         {
-            return Err(CleanError::TimeBackwards {
-                sample: i,
-                t,
-                previous: prev,
-            });
+            if t < prev {
+                return Err(CleanError::TimeBackwards {
+                    sample: i,
+                    t,
+                    previous: prev,
+                });
+            }
+            repeated_times += usize::from(t == prev);
         }
     }
-    let (kept, outliers) = drop_outliers(pts, opts)?;
-    // Positions of the kept samples, clamped onto the arena within the tolerance.
-    let arena = grid.arena();
-    let mut pos = Vec::with_capacity(kept.len());
-    for &i in &kept {
-        let p = pts[i];
-        if arena.distance(p.x, p.y) > opts.edge_tolerance {
-            return Err(CleanError::LeavesArena {
-                sample: i,
-                x: p.x,
-                y: p.y,
-            });
-        }
-        pos.push((
-            p.x.clamp(arena.xmin, arena.xmax),
-            p.y.clamp(arena.ymin, arena.ymax),
-        ));
+    if let Some(t) = pts[0].t
+        && repeated_times == pts.len() - 1
+    {
+        return Err(CleanError::TimesDoNotAdvance {
+            last: pts.len() - 1,
+            t,
+        });
     }
+    let (kept, outliers) = match drop_outliers(pts, opts) {
+        Ok(k) => k,
+        Err((jump, kept)) => {
+            // Samples before the jump outside the arena say more than the jump: a track that
+            // starts outside, its localisation corrected later, jumps *into* the arena.
+            arena_positions(grid, pts, &kept, opts)?;
+            return Err(jump);
+        }
+    };
+    let pos = arena_positions(grid, pts, &kept, opts)?;
     let mut visits = hysteresis_cells(grid, &pos, opts);
     let gaps_bridged = bridge(grid, pts, &kept, &pos, &mut visits, opts)?;
     // Excursions first: a shallow sweep into a cell visited long before is not a revisit,
@@ -285,11 +323,54 @@ fn clean(grid: &Grid, pts: &[Pt], opts: &CleanOptions) -> Result<Cleaned, CleanE
         outliers: outliers.into_iter().collect(),
         gaps_bridged,
         loops_removed,
+        repeated_times,
     })
 }
 
-/// Indices of the samples kept, and of those dropped as outliers.
-fn drop_outliers(pts: &[Pt], opts: &CleanOptions) -> Result<(Vec<usize>, Vec<usize>), CleanError> {
+/// Positions of the kept samples, clamped onto the arena within the tolerance; a sample
+/// farther out refuses the track (as starting outside when the first kept one is).
+fn arena_positions(
+    grid: &Grid,
+    pts: &[Pt],
+    kept: &[usize],
+    opts: &CleanOptions,
+) -> Result<Vec<(f64, f64)>, CleanError> {
+    let arena = grid.arena();
+    let outside = |i: usize| arena.distance(pts[i].x, pts[i].y) > opts.edge_tolerance;
+    let mut pos = Vec::with_capacity(kept.len());
+    for (k, &i) in kept.iter().enumerate() {
+        let p = pts[i];
+        if outside(i) {
+            if k == 0 {
+                let run = kept.iter().take_while(|&&j| outside(j)).count();
+                return Err(CleanError::StartsOutside {
+                    first: i,
+                    last: kept[run - 1],
+                    x: p.x,
+                    y: p.y,
+                });
+            }
+            return Err(CleanError::LeavesArena {
+                sample: i,
+                x: p.x,
+                y: p.y,
+            });
+        }
+        pos.push((
+            p.x.clamp(arena.xmin, arena.xmax),
+            p.y.clamp(arena.ymin, arena.ymax),
+        ));
+    }
+    Ok(pos)
+}
+
+/// Indices of the samples kept, and of those dropped as outliers; on a jump that stays, the
+/// samples kept before it.
+#[allow(clippy::type_complexity)]
+fn drop_outliers(
+    pts: &[Pt],
+    opts: &CleanOptions,
+) -> Result<(Vec<usize>, Vec<usize>), (CleanError, Vec<usize>)> {
     let consistent = |a: usize, b: usize| -> bool {
         let (p, q) = (pts[a], pts[b]);
         let d = (p.x - q.x).hypot(p.y - q.y);
@@ -303,9 +384,12 @@ fn drop_outliers(pts: &[Pt], opts: &CleanOptions) -> Result<(Vec<usize>, Vec<usi
     // The first kept sample must agree with the samples after it.
     let anchor = (0..=opts.max_burst.min(n - 1))
         .find(|&i| (i + 1..(i + 3).min(n)).all(|j| consistent(i, j)))
-        .ok_or(CleanError::Jump {
-            sample: 0,
-            distance: (pts[1].x - pts[0].x).hypot(pts[1].y - pts[0].y),
+        .ok_or_else(|| {
+            let jump = CleanError::Jump {
+                sample: 0,
+                distance: (pts[1].x - pts[0].x).hypot(pts[1].y - pts[0].y),
+            };
+            (jump, Vec::new())
         })?;
     let mut kept = vec![anchor];
     let mut dropped: Vec<usize> = (0..anchor).collect();
@@ -330,10 +414,11 @@ fn drop_outliers(pts: &[Pt], opts: &CleanOptions) -> Result<(Vec<usize>, Vec<usi
             }
             None => {
                 let (p, q) = (pts[last], pts[i]);
-                return Err(CleanError::Jump {
+                let jump = CleanError::Jump {
                     sample: i,
                     distance: (p.x - q.x).hypot(p.y - q.y),
-                });
+                };
+                return Err((jump, kept));
             }
         }
     }
@@ -1200,5 +1285,113 @@ mod tests {
             .collect();
         let c = clean_untimed(&g, &t, &CleanOptions::default()).unwrap();
         assert_eq!(c.route.cells(), &route[..]);
+    }
+
+    /// Line numbers as the CLI names them (a header on line 1, then one sample a line).
+    fn line(i: usize) -> String {
+        format!("line {}", i + 2)
+    }
+
+    #[test]
+    fn a_track_that_starts_outside_the_arena_is_refused_as_leaving_it() {
+        // Lines 2–30 (samples 0–28) shifted 20 m east: the localisation was wrong, then
+        // jumped to the right place. Not a jump at line 31: the start is outside.
+        let g = grid();
+        let mut t: Vec<_> = (0..60)
+            .map(|i| (i as f64 * 0.1, 0.3 + i as f64 * 0.04, 0.25))
+            .collect();
+        for p in t.iter_mut().take(29) {
+            p.1 += 20.0;
+        }
+        let e = clean_track(&g, &t, &CleanOptions::default()).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                CleanError::StartsOutside {
+                    first: 0,
+                    last: 28,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        let m = e.describe(&line);
+        assert!(
+            m.starts_with("line 2 to line 30: the track leaves the arena"),
+            "{m}"
+        );
+        assert!(m.contains("starts outside"), "{m}");
+        // Coming in without a jump: still the start outside, named.
+        let t: Vec<_> = (0..60)
+            .map(|i| (i as f64 * 0.1, -0.5 + i as f64 * 0.04, 0.25))
+            .collect();
+        let e = clean_track(&g, &t, &CleanOptions::default()).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                CleanError::StartsOutside {
+                    first: 0,
+                    last: 9,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        // Out of the arena by walking, back by a jump: it left the arena first.
+        let mut t: Vec<_> = (0..60)
+            .map(|i| (i as f64 * 0.1, 3.0 + i as f64 * 0.03, 0.25))
+            .collect();
+        for p in t.iter_mut().skip(45) {
+            p.1 = 3.5;
+        }
+        let e = clean_track(&g, &t, &CleanOptions::default()).unwrap_err();
+        assert!(
+            matches!(e, CleanError::LeavesArena { sample: 37, .. }),
+            "{e:?}"
+        );
+        // A jump inside the arena is still a jump.
+        let mut t: Vec<_> = (0..30)
+            .map(|i| (i as f64 * 0.1, 0.3 + i as f64 * 0.01, 0.25))
+            .collect();
+        for p in t.iter_mut().take(15) {
+            p.2 += 2.0;
+        }
+        assert!(matches!(
+            clean_track(&g, &t, &CleanOptions::default()),
+            Err(CleanError::Jump { sample: 15, .. })
+        ));
+    }
+
+    #[test]
+    fn repeated_times_are_counted_and_times_that_never_advance_are_refused() {
+        let g = grid();
+        let route = cells(L);
+        let mut t = centre_track(&g, &route);
+        let clean = clean_track(&g, &t, &CleanOptions::default()).unwrap();
+        assert_eq!(clean.repeated_times, 0);
+        // Sample 59 (line 61) with the time of sample 58: harmless, counted.
+        t[59].0 = t[58].0;
+        t[30].0 = t[29].0;
+        let c = clean_track(&g, &t, &CleanOptions::default()).unwrap();
+        assert_eq!(c.route, clean.route);
+        assert_eq!(c.repeated_times, 2);
+        // Every t = 0: speeds and gaps mean nothing.
+        let still: Vec<_> = t.iter().map(|p| (0.0, p.1, p.2)).collect();
+        let e = clean_track(&g, &still, &CleanOptions::default()).unwrap_err();
+        assert_eq!(
+            e,
+            CleanError::TimesDoNotAdvance {
+                last: t.len() - 1,
+                t: 0.0
+            }
+        );
+        let m = e.describe(&line);
+        assert!(m.starts_with("line 2 to line "), "{m}");
+        assert!(m.contains("timestamps do not advance"), "{m}");
+        // Without times the same samples are a track.
+        let untimed: Vec<_> = t.iter().map(|p| (p.1, p.2)).collect();
+        let c = clean_untimed(&g, &untimed, &CleanOptions::default()).unwrap();
+        assert_eq!(c.route.cells(), &route[..]);
+        assert_eq!(c.repeated_times, 0);
     }
 }

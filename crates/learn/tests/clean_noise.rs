@@ -119,3 +119,59 @@ fn the_generated_noise_exercises_every_cleaning_step() {
         "outliers {outliers}, gaps {gaps}, loops {loops}"
     );
 }
+
+/// A recorded file, read and cleaned as `apprentice learn` does: refusals name its lines.
+fn clean_file(g: &Grid, csv: &str) -> Result<apprentice_learn::clean::Cleaned, String> {
+    let samples = apprentice_learn::demo::parse_csv(csv, "demo.csv").map_err(|e| e.to_string())?;
+    let track: Vec<(f64, f64, f64)> = samples
+        .iter()
+        .map(|s| (s.t.unwrap_or(0.0), s.x, s.y))
+        .collect();
+    clean_track(g, &track, &CleanOptions::default())
+        .map_err(|e| e.describe(&|i| format!("line {}", samples[i].line)))
+}
+
+#[test]
+fn a_recording_that_starts_outside_the_arena_or_whose_clock_stalls() {
+    // 10x10 cells on 5 m x 5 m, a straight run east along row 1 at 0.4 m/s.
+    let g = Grid::new(
+        10,
+        10,
+        Arena {
+            xmin: 0.0,
+            ymin: 0.0,
+            xmax: 5.0,
+            ymax: 5.0,
+        },
+    )
+    .unwrap();
+    let csv = |shift: usize, t: &dyn Fn(usize) -> f64| {
+        let mut s = String::from("t,x,y\n");
+        for i in 0..100 {
+            let dx = if i + 2 <= shift { 20.0 } else { 0.0 };
+            s.push_str(&format!(
+                "{:.3},{:.3},0.75\n",
+                t(i),
+                0.3 + 0.04 * i as f64 + dx
+            ));
+        }
+        s
+    };
+    let every = |i: usize| i as f64 * 0.1;
+    assert!(clean_file(&g, &csv(0, &every)).is_ok());
+    // Lines 2–30 shifted 20 m in x: the start is outside, not a jump at line 31.
+    let e = clean_file(&g, &csv(30, &every)).unwrap_err();
+    assert!(
+        e.starts_with("line 2 to line 30: the track leaves the arena"),
+        "{e}"
+    );
+    // Line 60 with line 59's time: kept and counted.
+    let c = clean_file(&g, &csv(0, &|i| every(if i == 58 { 57 } else { i }))).unwrap();
+    assert_eq!(c.repeated_times, 1);
+    // Every t = 0.000: refused, the lines named.
+    let e = clean_file(&g, &csv(0, &|_| 0.0)).unwrap_err();
+    assert!(
+        e.starts_with("line 2 to line 101: ") && e.contains("timestamps do not advance"),
+        "{e}"
+    );
+}
