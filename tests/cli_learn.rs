@@ -168,6 +168,29 @@ fn learn_reproduces_a_realisable_route_and_writes_the_model() {
 }
 
 #[test]
+fn the_report_says_what_cleaning_did() {
+    let dir = TempDir::new("cleaning");
+    let demo = dir.path("demo.csv");
+    write_demo(&demo, &l_route(), 7);
+    // Line 41 gets line 40's time: kept, and counted.
+    let text = std::fs::read_to_string(&demo).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    let t40 = lines[39].split(',').next().unwrap().to_owned();
+    let rest: Vec<&str> = lines[40].splitn(2, ',').collect();
+    lines[40] = format!("{t40},{}", rest[1]);
+    std::fs::write(&demo, lines.join("\n") + "\n").unwrap();
+    let o = learn(&dir, &demo, &[]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let c = &json(&o)["cleaning"];
+    assert_eq!(c["samples"], (lines.len() - 1) as u64, "{c}");
+    assert_eq!(c["repeated_times"], 1, "{c}");
+    for key in ["outliers_dropped", "gaps_bridged", "loops_removed"] {
+        assert!(c[key].is_u64(), "no `{key}` in {c}");
+    }
+    assert_eq!(json(&o)["model"].as_str(), dir.path("model.json").to_str());
+}
+
+#[test]
 fn the_indicator_basis_has_no_order() {
     let dir = TempDir::new("indicator");
     let demo = dir.path("demo.csv");

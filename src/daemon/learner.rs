@@ -136,6 +136,7 @@ pub fn learn_report(
                 "outliers_dropped": cleaned.outliers.len(),
                 "gaps_bridged": cleaned.gaps_bridged,
                 "loops_removed": cleaned.loops_removed,
+                "repeated_times": cleaned.repeated_times,
             }),
         );
         obj.insert(
