@@ -462,6 +462,29 @@ fn every_problem_is_reported_at_once() {
 }
 
 #[test]
+fn logging_level_must_be_a_level_or_directives() {
+    for bad in ["verbose", "warn,verbose", "apprentice=loud", "info,,=debug"] {
+        let text = format!("[logging]\nlevel = {bad:?}\n");
+        let e = assert_refused(&text, ProblemKind::InvalidValue, "logging.level", Some(2));
+        assert!(e.to_string().contains(bad), "{e}");
+    }
+    for good in [
+        "error",
+        "WARN",
+        "off",
+        "debug",
+        "info,apprentice::daemon=debug",
+        "apprentice=trace",
+        "warn,[learn]=debug",
+    ] {
+        let text = format!("[logging]\nlevel = {good:?}\n");
+        if let Err(e) = Config::from_toml_str(&text) {
+            panic!("{good:?} refused: {e}");
+        }
+    }
+}
+
+#[test]
 fn load_names_the_file_and_line() {
     let dir = std::env::temp_dir().join(format!("apprentice-config-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

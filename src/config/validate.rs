@@ -616,13 +616,34 @@ fn rest(c: &Config, k: &mut Checker<'_>) {
         "Hz",
     );
     ipc(c, k);
-    if let Err(e) = tracing_subscriber::EnvFilter::builder().parse(&c.logging.level) {
+    if let Some(problem) = log_filter_problem(&c.logging.level) {
         k.fail(
             "logging.level",
             ProblemKind::InvalidValue,
-            format!("{:?} is not a log filter: {e}", c.logging.level),
+            format!("{:?} is not a log filter: {problem}", c.logging.level),
         );
     }
+}
+
+/// What is wrong with a `tracing` filter, as the daemon reads it (`EnvFilter`, which on its
+/// own takes a bare word such as `verbose` as a target name and so logs nothing else): every
+/// directive must parse, and one without `=` must be a level.
+fn log_filter_problem(filter: &str) -> Option<String> {
+    if let Err(e) = tracing_subscriber::EnvFilter::builder().parse(filter) {
+        return Some(e.to_string());
+    }
+    for d in filter.split(',').map(str::trim) {
+        if d.is_empty() || d.contains('=') || d.contains('[') {
+            continue;
+        }
+        if d.parse::<tracing::level_filters::LevelFilter>().is_err() {
+            return Some(format!(
+                "`{d}` is not a level (error, warn, info, debug, trace, off); a target needs one, \
+                 e.g. `{d}=debug`"
+            ));
+        }
+    }
+    None
 }
 
 /// `[ipc]`: each setting checked on its own, so the problem is named by its key.
