@@ -136,7 +136,11 @@ fn wrong_type() {
         "motion.max_speed_mps",
         Some(3),
     );
-    assert!(e.to_string().contains("invalid type"), "{e}");
+    assert!(
+        e.to_string()
+            .ends_with("motion.max_speed_mps: expected a number, found the string \"fast\""),
+        "{e}"
+    );
     assert_refused(
         "[grid]\nnx = 2.5\n",
         ProblemKind::WrongType,
@@ -461,6 +465,137 @@ fn every_problem_is_reported_at_once() {
     assert_eq!(e.to_string().lines().count(), 3);
 }
 
+/// The keys of the problems, in order.
+fn problem_keys(e: &ConfigError) -> Vec<(&str, ProblemKind, Option<usize>)> {
+    e.problems()
+        .iter()
+        .map(|p| (p.key.as_deref().unwrap_or(""), p.kind, p.line))
+        .collect()
+}
+
+#[test]
+fn a_type_error_or_an_unknown_key_does_not_hide_the_others() {
+    let e = refuse("[grid]\nnx = \"ten\"\n[learning]\ngamma = 1.5\n");
+    assert_eq!(
+        problem_keys(&e),
+        [
+            ("grid.nx", ProblemKind::WrongType, Some(2)),
+            ("learning.gamma", ProblemKind::OutOfRange, Some(4)),
+        ],
+        "{e}"
+    );
+    assert_eq!(e.to_string().lines().count(), 2, "{e}");
+
+    let e = refuse("bogus = 1\n[nosuch]\nx = 1\n");
+    assert_eq!(
+        problem_keys(&e),
+        [
+            ("bogus", ProblemKind::UnknownKey, Some(1)),
+            ("nosuch", ProblemKind::UnknownKey, Some(2)),
+        ],
+        "{e}"
+    );
+
+    // Every kind at once, in file order (the parser's maps are sorted by name, the report is
+    // not); a range error of a key that parsed is reported too, but not a contradiction with a
+    // key that did not (it is at its default, not at what the file meant).
+    let e = refuse(
+        "[[stargazer.landmarks]]\nid = 1\nx = \"a\"\ny = 0\nq = 3\n\
+         [[stargazer.landmarks]]\nx = 0\ny = 0\n\
+         [[stargazer.landmarks]]\nid = 3\nx = 9999\ny = 0\n\
+         [motion]\nmax_speed_mps = \"fast\"\napproach_speed_mps = 0.5\nheading_gain = -1\n\
+         [arena]\nxmin = 0\nbogus = 1\n",
+    );
+    assert_eq!(
+        problem_keys(&e),
+        [
+            ("stargazer.landmarks[0].x", ProblemKind::WrongType, Some(3)),
+            ("stargazer.landmarks[0].q", ProblemKind::UnknownKey, Some(5)),
+            (
+                "stargazer.landmarks[1].id",
+                ProblemKind::MissingKey,
+                Some(6)
+            ),
+            (
+                "stargazer.landmarks[2].x",
+                ProblemKind::OutOfRange,
+                Some(11)
+            ),
+            ("motion.max_speed_mps", ProblemKind::WrongType, Some(14)),
+            ("motion.heading_gain", ProblemKind::OutOfRange, Some(16)),
+            ("arena.bogus", ProblemKind::UnknownKey, Some(19)),
+        ],
+        "{e}"
+    );
+    // Each in the documented form, FILE:LINE:COL: KEY: PROBLEM.
+    for (line, p) in e.to_string().lines().zip(e.problems()) {
+        let key = p.key.as_deref().unwrap();
+        assert!(
+            line.starts_with(&format!("configuration:{}:", p.line.unwrap()))
+                && line.contains(&format!(": {key}: ")),
+            "{line}"
+        );
+    }
+}
+
+#[test]
+fn type_errors_are_in_plain_words() {
+    let cases = [
+        (
+            "[grid]\nnx = 1979-05-27\n",
+            "grid.nx: expected a whole number, found a date",
+        ),
+        (
+            "[grid]\nnx = 2.5\n",
+            "grid.nx: expected a whole number, found 2.5",
+        ),
+        (
+            "[grid]\nnx = 99999999999999999999\n",
+            "grid.nx: 99999999999999999999 is too large (at most 4294967295)",
+        ),
+        (
+            "[grid]\nnx = 99999999999\n",
+            "grid.nx: 99999999999 is too large (at most 4294967295)",
+        ),
+        (
+            "[grid]\nny = -3\n",
+            "grid.ny: -3 is negative: expected a whole number, 0 or more",
+        ),
+        (
+            "[stargazer]\nangle_sign = -1.0\n",
+            "stargazer.angle_sign: expected -1 or 1, found -1.0",
+        ),
+        (
+            "[stargazer]\nangle_sign = 300\n",
+            "stargazer.angle_sign: expected -1 or 1, found 300",
+        ),
+        (
+            "[buttons]\nenabled = 1\n",
+            "buttons.enabled: expected true or false, found 1",
+        ),
+        (
+            "[kobuki]\nport = 3\n",
+            "kobuki.port: expected a string in quotes, found 3",
+        ),
+        ("motion = 3\n", "motion: expected a table, found 3"),
+        (
+            "[learning]\nbasis = 1\n",
+            "learning.basis: expected a name in quotes, found 1",
+        ),
+        (
+            "[learning]\norder = \"sometimes\"\n",
+            "learning.order: expected \"auto\" or a whole number, found the string \"sometimes\"",
+        ),
+    ];
+    for (text, want) in cases {
+        let shown = refuse(text).to_string();
+        assert!(shown.ends_with(want), "{text:?}: {shown}");
+        for jargon in ["invalid type", "i128", "i8", "u32", "map", "floating point"] {
+            assert!(!shown.contains(jargon), "{text:?}: {shown}");
+        }
+    }
+}
+
 #[test]
 fn logging_level_must_be_a_level_or_directives() {
     for bad in ["verbose", "warn,verbose", "apprentice=loud", "info,,=debug"] {
@@ -482,6 +617,88 @@ fn logging_level_must_be_a_level_or_directives() {
             panic!("{good:?} refused: {e}");
         }
     }
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "apprentice-config-test-{tag}-{}",
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn state_dir_must_be_a_directory_or_creatable() {
+    let dir = temp_dir("state");
+    let file = dir.join("a-file");
+    std::fs::write(&file, "not a directory").unwrap();
+    let config = dir.join("c.toml");
+    for (state, problem) in [
+        (
+            "a-file".to_owned(),
+            "exists and is not a directory".to_owned(),
+        ),
+        (
+            file.display().to_string(),
+            "exists and is not a directory".to_owned(),
+        ),
+        (
+            "a-file/sub/dir".to_owned(),
+            format!("cannot be created: {} is not a directory", file.display()),
+        ),
+    ] {
+        std::fs::write(&config, format!("\n[state]\ndir = {state:?}\n")).unwrap();
+        let e = Config::load(&config).unwrap_err();
+        assert_eq!(
+            problem_keys(&e),
+            [("state.dir", ProblemKind::InvalidValue, Some(3))],
+            "{e}"
+        );
+        assert!(e.to_string().contains(&problem), "{e}");
+
+        // `run --check` refuses it with the configuration's exit code.
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_apprentice"))
+            .args(["run", "--check", "--config"])
+            .arg(&config)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(78));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("state.dir") && err.contains(&problem), "{err}");
+    }
+    // A directory, or one the daemon can create, is fine.
+    for state in ["", "new/state/dir"] {
+        let text = if state.is_empty() {
+            format!("[state]\ndir = {:?}\n", dir.display().to_string())
+        } else {
+            format!("[state]\ndir = {state:?}\n")
+        };
+        std::fs::write(&config, text).unwrap();
+        if let Err(e) = Config::load(&config) {
+            panic!("{state:?}: {e}");
+        }
+    }
+    assert!(!dir.join("new").exists(), "checking creates nothing");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_file_that_is_not_utf8_names_the_byte_and_line() {
+    let dir = temp_dir("utf8");
+    let path = dir.join("binary.toml");
+    std::fs::write(&path, b"[arena]\nxmin = 0\nx\xffmax = 1\n").unwrap();
+    let e = Config::load(&path).unwrap_err();
+    assert_eq!(e.problems().len(), 1, "{e}");
+    assert_eq!((e.first().line, e.first().column), (Some(3), Some(2)));
+    assert_eq!(
+        e.to_string(),
+        format!(
+            "{}:3:2: byte 18 is not valid UTF-8 (a configuration file is UTF-8 text)",
+            path.display()
+        )
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

@@ -153,6 +153,11 @@ impl<'a> KeyIndex<'a> {
         }
     }
 
+    /// How many keys (and array elements) the document has.
+    pub(crate) fn len(&self) -> usize {
+        self.entries.len()
+    }
+
     /// The innermost key whose key or value span holds `span`.
     pub(crate) fn path_at(&self, span: &Range<usize>) -> Option<&str> {
         let holds = |r: &Range<usize>| !r.is_empty() && r.start <= span.start && span.end <= r.end;

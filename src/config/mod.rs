@@ -7,7 +7,9 @@
 //! `config/apprentice.toml` is the documented full example and `docs/configuration.md` the
 //! reference.
 
+mod collect;
 mod error;
+mod plain;
 mod schema;
 mod validate;
 
@@ -29,33 +31,30 @@ use error::KeyIndex;
 
 impl Config {
     /// Reads and validates the file. A relative `state.dir` or `ipc.iceoryx2_config` is
-    /// resolved against the file's directory (as the clients resolve the same `[ipc]` table).
+    /// resolved against the file's directory (as the clients resolve the same `[ipc]` table),
+    /// and `state.dir` must be a directory or one the daemon can create.
     pub fn load(path: &Path) -> Result<Config, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::io(path, &e))?;
+        let bytes = std::fs::read(path).map_err(|e| ConfigError::io(path, &e))?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            ConfigError::new(vec![not_utf8(e.as_bytes(), e.utf8_error())]).with_file(path)
+        })?;
         let base = path.parent().unwrap_or(Path::new(""));
-        let mut config = Self::parse(&text, |c| {
-            // Before validation, which reads the iceoryx2 file.
-            if let Some(f) = &c.ipc.iceoryx2_config
-                && f.is_relative()
-                && !f.as_os_str().is_empty()
-            {
-                c.ipc.iceoryx2_config = Some(base.join(f));
-            }
-        })
-        .map_err(|e| e.with_file(path))?;
-        if config.state.dir.is_relative() {
-            config.state.dir = base.join(&config.state.dir);
-        }
-        Ok(config)
+        Self::parse(&text, Some(base)).map_err(|e| e.with_file(path))
     }
 
-    /// Parses and validates configuration text.
+    /// Parses and validates configuration text (relative paths stay as they are, and the
+    /// file system is not looked at).
     pub fn from_toml_str(text: &str) -> Result<Config, ConfigError> {
-        Self::parse(text, |_| {})
+        Self::parse(text, None)
     }
 
-    /// Parses, lets `adjust` resolve paths, validates.
-    fn parse(text: &str, adjust: impl FnOnce(&mut Config)) -> Result<Config, ConfigError> {
+    /// Parses and validates. With `base` (the file's directory), relative paths are resolved
+    /// against it and the paths the daemon will use are checked on the file system too.
+    ///
+    /// Every unknown key and every type error is reported, then the range and consistency
+    /// problems of the keys that did parse (consistency only when nothing else is wrong: a key
+    /// set aside is at its default, which says nothing about the value the file meant).
+    fn parse(text: &str, base: Option<&Path>) -> Result<Config, ConfigError> {
         let doc = match toml::de::DeTable::parse(text) {
             Ok(doc) => doc,
             Err(e) => {
@@ -66,13 +65,41 @@ impl Config {
             }
         };
         let index = KeyIndex::new(text, doc.get_ref());
-        let mut config: Config = serde::Deserialize::deserialize(toml::de::Deserializer::from(doc))
-            .map_err(|e| ConfigError::new(vec![problem_from_toml(&e, &index)]))?;
-        adjust(&mut config);
-        let problems = validate::validate(&config, &index);
+        let mut collected = collect::deserialize(doc, &index);
+        let mut problems = std::mem::take(&mut collected.problems);
+        let Some(mut config) = collected.config.take() else {
+            sort_in_file_order(&mut problems);
+            return Err(ConfigError::new(problems));
+        };
+        if let Some(base) = base {
+            // Before validation, which reads the iceoryx2 file.
+            if let Some(f) = &config.ipc.iceoryx2_config
+                && f.is_relative()
+                && !f.as_os_str().is_empty()
+            {
+                config.ipc.iceoryx2_config = Some(base.join(f));
+            }
+            if config.state.dir.is_relative() {
+                config.state.dir = base.join(&config.state.dir);
+            }
+        }
+        let mut checked = validate::validate(&config, &index);
+        if base.is_some() {
+            checked.extend(validate::paths(&config, &index));
+        }
+        if problems.is_empty() {
+            problems = checked;
+        } else {
+            problems.extend(checked.into_iter().filter(|p| {
+                p.kind != ProblemKind::Inconsistent
+                    && p.line.is_some()
+                    && p.key.as_deref().is_some_and(|k| !collected.is_set_aside(k))
+            }));
+        }
         if problems.is_empty() {
             Ok(config)
         } else {
+            sort_in_file_order(&mut problems);
             Err(ConfigError::new(problems))
         }
     }
@@ -205,6 +232,26 @@ impl Config {
 /// (a hand-built Config) becomes zero instead of a panic.
 fn secs(s: f64) -> Duration {
     Duration::try_from_secs_f64(s).unwrap_or(Duration::ZERO)
+}
+
+/// In file order; problems about keys left at their default come last.
+fn sort_in_file_order(problems: &mut [Problem]) {
+    problems.sort_by_key(|p| (p.line.is_none(), p.line, p.column));
+}
+
+/// The first byte that is not UTF-8, by line, column and byte offset.
+fn not_utf8(bytes: &[u8], e: std::str::Utf8Error) -> Problem {
+    let at = e.valid_up_to();
+    let valid = std::str::from_utf8(&bytes[..at]).unwrap_or("");
+    let index = KeyIndex::empty(valid);
+    let (line, column) = index.line_col(at);
+    Problem {
+        kind: ProblemKind::Syntax,
+        key: None,
+        line: Some(line),
+        column: Some(column),
+        message: format!("byte {at} is not valid UTF-8 (a configuration file is UTF-8 text)"),
+    }
 }
 
 /// A TOML or serde error as a problem with the key path found from its span.

@@ -646,6 +646,72 @@ fn log_filter_problem(filter: &str) -> Option<String> {
     None
 }
 
+/// The paths the daemon will use, on the file system (for a file loaded from disk, after
+/// relative paths were resolved): the state directory must be a directory or creatable.
+pub(crate) fn paths(c: &Config, index: &KeyIndex<'_>) -> Vec<Problem> {
+    let mut k = Checker {
+        index,
+        problems: Vec::new(),
+    };
+    let dir = &c.state.dir;
+    if !dir.as_os_str().is_empty()
+        && let Some(problem) = state_dir_problem(dir)
+    {
+        k.fail("state.dir", ProblemKind::InvalidValue, problem);
+    }
+    k.problems
+}
+
+/// Why `dir` cannot be the state directory: it exists and is not a directory, or the nearest
+/// existing ancestor is not one (so it cannot be created). A missing directory is fine: the
+/// daemon creates it (whether it may is only known to the user it runs as, often not the one
+/// checking).
+fn state_dir_problem(dir: &std::path::Path) -> Option<String> {
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => return None,
+        Ok(_) => {
+            return Some(format!("{} exists and is not a directory", dir.display()));
+        }
+        Err(e)
+            if !matches!(
+                e.kind(),
+                std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory
+            ) =>
+        {
+            return Some(format!("cannot use {}: {e}", dir.display()));
+        }
+        Err(_) => {}
+    }
+    for ancestor in dir.ancestors().skip(1) {
+        if ancestor.as_os_str().is_empty() {
+            break;
+        }
+        match std::fs::metadata(ancestor) {
+            Ok(m) if m.is_dir() => return None,
+            Ok(_) => {
+                return Some(format!(
+                    "{} cannot be created: {} is not a directory",
+                    dir.display(),
+                    ancestor.display()
+                ));
+            }
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory
+                ) => {}
+            Err(e) => {
+                return Some(format!(
+                    "{} cannot be created: {}: {e}",
+                    dir.display(),
+                    ancestor.display()
+                ));
+            }
+        }
+    }
+    None
+}
+
 /// `[ipc]`: each setting checked on its own, so the problem is named by its key.
 fn ipc(c: &Config, k: &mut Checker<'_>) {
     use crate::diag::IpcSettings;
