@@ -299,3 +299,82 @@ fn empty_input_gives_a_zero_summary() {
     assert_eq!(l[0]["frames"], 0);
     assert_eq!(l[0]["skipped_bytes"], 0);
 }
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn a_capture_mangled_in_transfer_is_refused_not_decoded_as_raw() {
+    let good = capture_bytes();
+    // What a text-mode copy does: every CR LF becomes LF, the magic's included.
+    let mut lf = Vec::new();
+    let mut i = 0;
+    while i < good.len() {
+        if good[i] == b'\r' && good.get(i + 1) == Some(&b'\n') {
+            i += 1;
+        }
+        lf.push(good[i]);
+        i += 1;
+    }
+    let mut seven_bit = good.clone();
+    seven_bit[0] &= 0x7F;
+    for (name, bytes, how) in [
+        ("lf.apcap", lf, "CR LF was turned into LF"),
+        ("7bit.apcap", seven_bit, "first byte 0x89"),
+    ] {
+        let path = temp_file(name, &bytes);
+        for format in ["auto", "capture"] {
+            let out = apprentice(
+                &[
+                    "decode",
+                    "kobuki",
+                    "--format",
+                    format,
+                    path.to_str().unwrap(),
+                ],
+                None,
+            );
+            assert_eq!(out.status.code(), Some(2), "{name} --format {format}");
+            let err = stderr(&out);
+            assert!(
+                err.contains(path.to_str().unwrap())
+                    && err.contains("damaged capture")
+                    && err.contains(how),
+                "{name} --format {format}: {err}"
+            );
+            assert!(out.stdout.is_empty(), "no bogus frames");
+        }
+        // Asked for explicitly, it is still decoded as raw bytes.
+        let out = apprentice(
+            &[
+                "decode",
+                "kobuki",
+                "--format",
+                "raw",
+                path.to_str().unwrap(),
+            ],
+            None,
+        );
+        assert!(out.status.success(), "{}", stderr(&out));
+    }
+}
+
+#[test]
+fn a_capture_header_length_is_checked() {
+    let mut bytes = capture_bytes();
+    bytes[10..12].copy_from_slice(&65_535u16.to_le_bytes());
+    bytes.extend(vec![0u8; 70_000]); // long enough to hold such a header
+    let path = temp_file("hlen.apcap", &bytes);
+    let out = apprentice(&["decode", "kobuki", path.to_str().unwrap()], None);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.contains("header length 65535 at byte 10") && err.contains("24"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("record") && !err.contains("holds no"),
+        "names the header, not what follows from it: {err}"
+    );
+}

@@ -5,7 +5,9 @@
 //! a capture is recognised by its magic and replayed through the daemon's own decoders.
 
 use super::exit;
-use apprentice_protocol::capture::{self, Decoded, Device, Reader, RecordKind, Replayer};
+use apprentice_protocol::capture::{
+    self, CaptureError, CaptureErrorKind, Decoded, Device, Reader, RecordKind, Replayer,
+};
 use apprentice_protocol::kobuki::{self, Command, CommandDecoder, Feedback, FeedbackDecoder};
 use apprentice_protocol::stargazer::{self, Dialect, Reply, ReplyDecoder, Request, RequestDecoder};
 use serde_json::{Map, Value, json};
@@ -147,7 +149,16 @@ fn decode(
     let n = read_prefix(&mut input, &mut magic)
         .map_err(|e| Failure::Input(format!("reading {name}: {e}")))?;
     let is_capture = match args.format {
-        Format::Auto => capture::is_capture(&magic[..n]),
+        // A capture whose magic was damaged (CR LF turned into LF by a text-mode copy, …) is
+        // read as a capture, so that the reader refuses it by name: decoded as raw bytes it
+        // would give thousands of bogus frames.
+        Format::Auto => match CaptureError::for_magic(&magic[..n]) {
+            None => true,
+            Some(e) => !matches!(e.kind, CaptureErrorKind::NotACapture),
+        },
+        Format::Capture if n == 0 => {
+            return Err(Failure::Input(format!("{name} is empty, not a capture")));
+        }
         Format::Capture => true,
         Format::Raw => false,
     };

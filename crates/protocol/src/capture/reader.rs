@@ -21,9 +21,16 @@ pub struct CaptureError {
 pub enum CaptureErrorKind {
     /// The file does not start with the capture magic.
     NotACapture,
+    /// The file starts with the capture magic altered (CR LF turned into LF by a text-mode
+    /// copy, the high first byte stripped or re-encoded): a damaged capture, not other data.
+    DamagedMagic {
+        /// The first bytes of the file (up to the magic's length).
+        found: Vec<u8>,
+    },
     /// A version this reader does not know.
     UnsupportedVersion(u16),
-    /// A header length shorter than version 1's.
+    /// A header length shorter than version 1's, or longer than any plausible header (256
+    /// bytes).
     BadHeaderLength(u16),
     /// The file ends inside the header or a record (typically a crash while writing; every
     /// record before it was read).
@@ -61,10 +68,40 @@ impl fmt::Display for CaptureError {
                     "capture version {v} at byte 8 is not supported (this build reads {VERSION})"
                 )
             }
-            CaptureErrorKind::BadHeaderLength(n) => {
+            CaptureErrorKind::DamagedMagic { found } => {
+                let hex = |b: &[u8]| {
+                    b.iter()
+                        .map(|x| format!("{x:02X}"))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                };
+                let how = if found.first() != Some(&MAGIC[0]) {
+                    "its first byte 0x89 was changed (a 7-bit or text-encoding conversion)"
+                } else if found.get(6) == Some(&b'\n') {
+                    "its CR LF was turned into LF (a text-mode copy or a line-ending conversion)"
+                } else {
+                    "it was altered"
+                };
+                write!(
+                    f,
+                    "damaged capture: the magic at byte 0 is {} instead of {}: {how}; \
+                     a capture must be copied as binary",
+                    hex(found),
+                    hex(&MAGIC)
+                )
+            }
+            CaptureErrorKind::BadHeaderLength(n) if usize::from(*n) < HEADER_LEN => {
                 write!(
                     f,
                     "capture header length {n} at byte 10 is shorter than {HEADER_LEN}"
+                )
+            }
+            CaptureErrorKind::BadHeaderLength(n) => {
+                write!(
+                    f,
+                    "capture header length {n} at byte 10 is not plausible: version {VERSION}'s \
+                     header is {HEADER_LEN} bytes, and at most {MAX_HEADER_LEN} are accepted; \
+                     the header is damaged"
                 )
             }
             CaptureErrorKind::Truncated {
@@ -98,6 +135,52 @@ impl fmt::Display for CaptureError {
             ),
             CaptureErrorKind::Io(e) => write!(f, "reading the capture at byte {at}: {e}"),
         }
+    }
+}
+
+/// The longest header a reader accepts: version 1's is [`HEADER_LEN`] bytes, and fields a
+/// later writer appends are skipped, but a length field beyond this is a damaged header (it
+/// would swallow records as header bytes).
+const MAX_HEADER_LEN: usize = 256;
+
+/// Where the recognisable part of the magic, `APCAP`, may start in a damaged one: the high
+/// first byte may be gone, or re-encoded as up to three bytes.
+const DAMAGED_MAGIC_SEARCH: usize = 3;
+
+impl CaptureError {
+    /// Checks the first bytes of a file: `None` when they start with the capture magic;
+    /// otherwise the error a [`Reader`] reports — [`CaptureErrorKind::DamagedMagic`] when they
+    /// are recognisably a capture's magic, altered, [`CaptureErrorKind::Truncated`] when the
+    /// file ends inside the magic, [`CaptureErrorKind::NotACapture`] when they are something
+    /// else. Give it at least the magic's length when the file has it.
+    pub fn for_magic(prefix: &[u8]) -> Option<CaptureError> {
+        if prefix.starts_with(&MAGIC) {
+            return None;
+        }
+        if !prefix.is_empty() && MAGIC.starts_with(prefix) {
+            return Some(CaptureError {
+                offset: prefix.len() as u64,
+                kind: CaptureErrorKind::Truncated {
+                    record: None,
+                    needed: HEADER_LEN,
+                    got: prefix.len(),
+                },
+            });
+        }
+        let name = &MAGIC[1..6]; // "APCAP"
+        let damaged = (0..=DAMAGED_MAGIC_SEARCH).any(|at| {
+            prefix
+                .get(at..at + name.len())
+                .is_some_and(|window| window == name)
+        });
+        let kind = if damaged {
+            CaptureErrorKind::DamagedMagic {
+                found: prefix[..prefix.len().min(MAGIC.len())].to_vec(),
+            }
+        } else {
+            CaptureErrorKind::NotACapture
+        };
+        Some(CaptureError { offset: 0, kind })
     }
 }
 
@@ -144,11 +227,8 @@ impl<R: Read> Reader<R> {
             offset: 0,
             kind: CaptureErrorKind::Io(e),
         })?;
-        if got < MAGIC.len() || h[..MAGIC.len()] != MAGIC {
-            return Err(CaptureError {
-                offset: 0,
-                kind: CaptureErrorKind::NotACapture,
-            });
+        if let Some(e) = CaptureError::for_magic(&h[..got]) {
+            return Err(e);
         }
         if got < HEADER_LEN {
             return Err(CaptureError {
@@ -168,7 +248,7 @@ impl<R: Read> Reader<R> {
             });
         }
         let header_len = u16::from_le_bytes([h[10], h[11]]);
-        if usize::from(header_len) < HEADER_LEN {
+        if !(HEADER_LEN..=MAX_HEADER_LEN).contains(&usize::from(header_len)) {
             return Err(CaptureError {
                 offset: 10,
                 kind: CaptureErrorKind::BadHeaderLength(header_len),
@@ -294,5 +374,83 @@ impl<R: Read> Reader<R> {
         self.offset += (RECORD_HEADER_LEN + len) as u64;
         self.records += 1;
         Ok(true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::capture::format::encode_header;
+
+    fn kind_of(bytes: &[u8]) -> CaptureErrorKind {
+        match Reader::new(bytes) {
+            Ok(_) => panic!("accepted {bytes:02X?}"),
+            Err(e) => e.kind,
+        }
+    }
+
+    #[test]
+    fn a_damaged_magic_is_named_as_such() {
+        let good = encode_header(0);
+        let mut lf = good.to_vec();
+        lf.remove(6); // CR LF → LF
+        let mut seven_bit = good.to_vec();
+        seven_bit[0] &= 0x7F;
+        let mut replaced = good.to_vec();
+        replaced.splice(0..1, [0xEF, 0xBF, 0xBD]); // U+FFFD
+        for (bytes, how) in [
+            (lf, "CR LF was turned into LF"),
+            (seven_bit, "first byte 0x89"),
+            (replaced, "first byte 0x89"),
+        ] {
+            let e = Reader::new(&bytes[..]).unwrap_err();
+            assert!(
+                matches!(e.kind, CaptureErrorKind::DamagedMagic { .. }),
+                "{e}"
+            );
+            let msg = e.to_string();
+            assert!(
+                msg.contains("damaged capture") && msg.contains(how),
+                "{msg}"
+            );
+        }
+        assert!(matches!(
+            kind_of(b"\xAA\x55 raw kobuki bytes"),
+            CaptureErrorKind::NotACapture
+        ));
+        assert!(matches!(kind_of(b""), CaptureErrorKind::NotACapture));
+        assert!(matches!(
+            kind_of(&good[..5]),
+            CaptureErrorKind::Truncated { record: None, .. }
+        ));
+        assert!(CaptureError::for_magic(&good).is_none());
+    }
+
+    #[test]
+    fn the_header_length_must_be_plausible() {
+        let mut file = encode_header(0).to_vec();
+        file.extend(vec![0u8; 70_000]);
+        for (len, ok) in [
+            (23u16, false),
+            (24, true),
+            (28, true),
+            (256, true),
+            (257, false),
+            (65_535, false),
+        ] {
+            let mut f = file.clone();
+            f[10..12].copy_from_slice(&len.to_le_bytes());
+            match Reader::new(&f[..]) {
+                Ok(_) => assert!(ok, "header length {len} accepted"),
+                Err(e) => {
+                    assert!(!ok, "header length {len}: {e}");
+                    assert!(matches!(e.kind, CaptureErrorKind::BadHeaderLength(n) if n == len));
+                    assert!(
+                        e.to_string()
+                            .contains(&format!("header length {len} at byte 10"))
+                    );
+                }
+            }
+        }
     }
 }
