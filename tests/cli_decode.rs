@@ -378,3 +378,49 @@ fn a_capture_header_length_is_checked() {
         "names the header, not what follows from it: {err}"
     );
 }
+
+#[test]
+fn input_without_a_single_frame_gets_a_warning() {
+    // 20 kB of noise (a fixed LCG, no frame in it).
+    let mut x: u32 = 12_345;
+    let noise: Vec<u8> = (0..20_000)
+        .map(|_| {
+            x = x.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+            (x >> 16) as u8
+        })
+        .collect();
+    let path = temp_file("noise.bin", &noise);
+    for device in ["kobuki", "stargazer"] {
+        for format in ["auto", "raw"] {
+            let out = apprentice(
+                &["decode", device, "--format", format, path.to_str().unwrap()],
+                None,
+            );
+            assert!(out.status.success(), "the counters are the answer");
+            let l = lines(&out);
+            assert_eq!((l.len(), &l[0]["frames"]), (1, &Value::from(0)));
+            let err = stderr(&out);
+            assert_eq!(err.lines().count(), 1, "{err}");
+            assert!(
+                err.contains(&format!("no {device} frames found in 20000 bytes"))
+                    && err.contains("right device"),
+                "{err}"
+            );
+        }
+    }
+    let empty = temp_file("empty.bin", b"");
+    let out = apprentice(&["decode", "kobuki", empty.to_str().unwrap()], None);
+    assert!(out.status.success());
+    let err = stderr(&out);
+    assert!(
+        err.contains(empty.to_str().unwrap()) && err.contains("is empty"),
+        "{err}"
+    );
+    let out = apprentice(&["decode", "kobuki", "-"], Some(b""));
+    assert!(stderr(&out).contains("stdin is empty"), "{}", stderr(&out));
+
+    // A file with frames: no warning.
+    let path = temp_file("frames.bin", &frame_with_timestamp(1));
+    let out = apprentice(&["decode", "kobuki", path.to_str().unwrap()], None);
+    assert!(out.stderr.is_empty(), "{}", stderr(&out));
+}

@@ -200,6 +200,8 @@ fn decode_raw(
     let dir = if tx { "tx" } else { "rx" };
     let mut decoders = Decoders::default();
     let mut buf = vec![0u8; 64 * 1024];
+    let mut bytes = 0u64;
+    let mut frames = 0u64;
     loop {
         let n = match input.read(&mut buf) {
             Ok(0) => break,
@@ -211,16 +213,31 @@ fn decode_raw(
                 return Err(Failure::Input(format!("reading {name}: {e}")));
             }
         };
+        bytes += n as u64;
         let kind = if tx { RecordKind::Tx } else { RecordKind::Rx };
         for v in decoders.feed(args.device, kind, &buf[..n]) {
+            frames += 1;
             write_line(out, &stamped(v, None, dir))?;
         }
         out.flush()?;
     }
     for (_, v) in decoders.finish(args.device) {
+        frames += 1;
         write_line(out, &stamped(v, None, dir))?;
     }
-    write_line(out, &decoders.summary(args.device, !tx, tx))
+    write_line(out, &decoders.summary(args.device, !tx, tx))?;
+    // Still exit 0 (the counters are the answer), but say why the output is empty.
+    if bytes == 0 {
+        eprintln!("apprentice decode: warning: {name} is empty");
+    } else if frames == 0 {
+        let what = if tx { "commands" } else { "frames" };
+        let device = args.device.device().name();
+        eprintln!(
+            "apprentice decode: warning: no {device} {what} found in {bytes} bytes of {name}; \
+             is this the right device?"
+        );
+    }
+    Ok(())
 }
 
 fn decode_capture(
