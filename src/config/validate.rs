@@ -616,13 +616,100 @@ fn rest(c: &Config, k: &mut Checker<'_>) {
         "Hz",
     );
     ipc(c, k);
-    if let Err(e) = tracing_subscriber::EnvFilter::builder().parse(&c.logging.level) {
+    if let Some(problem) = log_filter_problem(&c.logging.level) {
         k.fail(
             "logging.level",
             ProblemKind::InvalidValue,
-            format!("{:?} is not a log filter: {e}", c.logging.level),
+            format!("{:?} is not a log filter: {problem}", c.logging.level),
         );
     }
+}
+
+/// What is wrong with a `tracing` filter, as the daemon reads it (`EnvFilter`, which on its
+/// own takes a bare word such as `verbose` as a target name and so logs nothing else): every
+/// directive must parse, and one without `=` must be a level.
+fn log_filter_problem(filter: &str) -> Option<String> {
+    if let Err(e) = tracing_subscriber::EnvFilter::builder().parse(filter) {
+        return Some(e.to_string());
+    }
+    for d in filter.split(',').map(str::trim) {
+        if d.is_empty() || d.contains('=') || d.contains('[') {
+            continue;
+        }
+        if d.parse::<tracing::level_filters::LevelFilter>().is_err() {
+            return Some(format!(
+                "`{d}` is not a level (error, warn, info, debug, trace, off); a target needs one, \
+                 e.g. `{d}=debug`"
+            ));
+        }
+    }
+    None
+}
+
+/// The paths the daemon will use, on the file system (for a file loaded from disk, after
+/// relative paths were resolved): the state directory must be a directory or creatable.
+pub(crate) fn paths(c: &Config, index: &KeyIndex<'_>) -> Vec<Problem> {
+    let mut k = Checker {
+        index,
+        problems: Vec::new(),
+    };
+    let dir = &c.state.dir;
+    if !dir.as_os_str().is_empty()
+        && let Some(problem) = state_dir_problem(dir)
+    {
+        k.fail("state.dir", ProblemKind::InvalidValue, problem);
+    }
+    k.problems
+}
+
+/// Why `dir` cannot be the state directory: it exists and is not a directory, or the nearest
+/// existing ancestor is not one (so it cannot be created). A missing directory is fine: the
+/// daemon creates it (whether it may is only known to the user it runs as, often not the one
+/// checking).
+fn state_dir_problem(dir: &std::path::Path) -> Option<String> {
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => return None,
+        Ok(_) => {
+            return Some(format!("{} exists and is not a directory", dir.display()));
+        }
+        Err(e)
+            if !matches!(
+                e.kind(),
+                std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory
+            ) =>
+        {
+            return Some(format!("cannot use {}: {e}", dir.display()));
+        }
+        Err(_) => {}
+    }
+    for ancestor in dir.ancestors().skip(1) {
+        if ancestor.as_os_str().is_empty() {
+            break;
+        }
+        match std::fs::metadata(ancestor) {
+            Ok(m) if m.is_dir() => return None,
+            Ok(_) => {
+                return Some(format!(
+                    "{} cannot be created: {} is not a directory",
+                    dir.display(),
+                    ancestor.display()
+                ));
+            }
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory
+                ) => {}
+            Err(e) => {
+                return Some(format!(
+                    "{} cannot be created: {}: {e}",
+                    dir.display(),
+                    ancestor.display()
+                ));
+            }
+        }
+    }
+    None
 }
 
 /// `[ipc]`: each setting checked on its own, so the problem is named by its key.
