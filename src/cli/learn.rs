@@ -96,8 +96,9 @@ impl Bad {
 }
 
 /// Cells per grid side, as the configuration allows them (`grid.nx`, `grid.ny`: 2 to
-/// `MAX_CELLS_PER_AXIS` = 256 in `src/config/validate.rs`; pinned by a test below).
-pub(super) const GRID_SIDE: std::ops::RangeInclusive<u32> = 2..=256;
+/// [`apprentice::config::MAX_CELLS_PER_AXIS`]; the test below checks the two agree).
+pub(super) const GRID_SIDE: std::ops::RangeInclusive<u32> =
+    2..=apprentice::config::MAX_CELLS_PER_AXIS as u32;
 
 /// A whole number `v` of the option value `s`: its problem named as "`v` is …".
 fn whole_part(v: &str, what: &str) -> Result<u64, String> {

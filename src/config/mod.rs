@@ -23,7 +23,7 @@ pub use schema::{
     MotionConfig, MountConfig, Order, SafetyConfig, SerialConfig, SerialPortConfig,
     StarGazerConfig, StateConfig, TeachingConfig,
 };
-pub use validate::{KOBUKI_MAX_SPEED, KOBUKI_MAX_TURN_RATE};
+pub use validate::{KOBUKI_MAX_SPEED, KOBUKI_MAX_TURN_RATE, MAX_CELLS_PER_AXIS};
 
 use crate::control::geometry::GridError;
 use crate::control::{Grid, ModeSwitch, executor, teleop};

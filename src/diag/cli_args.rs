@@ -6,7 +6,8 @@ use std::path::PathBuf;
 /// `--config`, `--prefix`, `--ipc-root`, `--iceoryx2-config`.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct IpcArgs {
-    /// The daemon's configuration file; its `[ipc]` table names the domain.
+    /// The daemon's configuration file, checked completely as `apprentice run --check` checks
+    /// it (exit 78 when refused); its `[ipc]` table names the domain.
     #[arg(long, value_name = "FILE", global = true)]
     pub config: Option<PathBuf>,
     /// The iceoryx2 prefix (domain) the daemon uses; overrides the configuration.
