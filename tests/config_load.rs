@@ -815,3 +815,42 @@ fn every_key_is_documented_and_in_the_example() {
     }
     assert!(missing.is_empty(), "undocumented: {missing:#?}");
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 512, .. Default::default() })]
+
+    /// The example file with up to three values replaced by anything TOML can hold is loaded
+    /// or refused — every problem with its key or its line — and never panics the loader.
+    #[test]
+    fn any_replaced_values_are_loaded_or_refused_by_key(
+        picks in proptest::collection::vec((0usize..10_000, 0usize..16), 1..4),
+    ) {
+        let text = std::fs::read_to_string(example_path()).unwrap();
+        let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+        let assignments: Vec<usize> = (0..lines.len())
+            .filter(|&i| {
+                let l = lines[i].trim_start();
+                !l.starts_with('#') && !l.starts_with('[') && l.contains(" = ")
+            })
+            .collect();
+        let values = [
+            "\"x\"", "-1", "0", "1", "0.5", "-0.0", "1e300", "nan", "inf", "true", "[]", "{}",
+            "1979-05-27", "99999999999999999999", "[1, \"a\"]", "{ x = 1 }",
+        ];
+        for (line, value) in &picks {
+            let i = assignments[line % assignments.len()];
+            let key = lines[i].split(" = ").next().unwrap_or("").to_owned();
+            lines[i] = format!("{key} = {}", values[*value]);
+        }
+        let mutated = lines.join("\n");
+        if let Err(e) = Config::from_toml_str(&mutated) {
+            for p in e.problems() {
+                proptest::prop_assert!(
+                    p.key.is_some() || p.line.is_some(),
+                    "a problem with neither key nor line: {p:?}\n{mutated}"
+                );
+            }
+            proptest::prop_assert!(!e.to_string().is_empty());
+        }
+    }
+}

@@ -96,6 +96,94 @@ proptest! {
     }
 }
 
+/// Every value position of a JSON tree, as a path of keys and indices.
+fn value_paths(
+    v: &serde_json::Value,
+    at: &mut Vec<serde_json::Value>,
+    out: &mut Vec<Vec<serde_json::Value>>,
+) {
+    out.push(at.clone());
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                at.push(k.as_str().into());
+                value_paths(x, at, out);
+                at.pop();
+            }
+        }
+        serde_json::Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                at.push(i.into());
+                value_paths(x, at, out);
+                at.pop();
+            }
+        }
+        _ => {}
+    }
+}
+
+fn value_at<'a>(
+    v: &'a mut serde_json::Value,
+    path: &[serde_json::Value],
+) -> &'a mut serde_json::Value {
+    path.iter().fold(v, |v, step| match step {
+        serde_json::Value::String(k) => &mut v[k.as_str()],
+        serde_json::Value::Number(i) => &mut v[i.as_u64().unwrap() as usize],
+        _ => unreachable!(),
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, .. ProptestConfig::default() })]
+
+    /// Any one value of a good file replaced by another JSON value — with the checksum made
+    /// to match, so that the reader's type checks and the model's consistency checks are what
+    /// decide — is refused with a message or loads into a model that plans; never a panic.
+    #[test]
+    fn a_file_with_any_value_replaced_is_refused_or_plans(pick in any::<u64>(), with in 0usize..14) {
+        let m = model(11);
+        let mut v: serde_json::Value = serde_json::from_str(&m.to_json()).unwrap();
+        let mut paths = Vec::new();
+        value_paths(&v, &mut Vec::new(), &mut paths);
+        // Not the whole file (index 0), not the checksum itself.
+        paths.retain(|p| !p.is_empty() && p[0] != "crc32");
+        let path = &paths[(pick % paths.len() as u64) as usize];
+        let replacement = [
+            serde_json::json!(null),
+            serde_json::json!(true),
+            serde_json::json!(0),
+            serde_json::json!(-1),
+            serde_json::json!(1),
+            serde_json::json!(4_294_967_296u64),
+            serde_json::json!(1e308),
+            serde_json::json!(-0.5),
+            serde_json::json!("x"),
+            serde_json::json!("legendre"),
+            serde_json::json!([]),
+            serde_json::json!([0, 0]),
+            serde_json::json!({}),
+            serde_json::json!(2),
+        ][with]
+            .clone();
+        *value_at(&mut v, path) = replacement;
+        let mut text = serde_json::to_string_pretty(&v).unwrap();
+        if let Err(ModelError::Checksum { computed, .. }) = Model::from_json(&text) {
+            v["crc32"] = computed.into();
+            text = serde_json::to_string_pretty(&v).unwrap();
+        }
+        match Model::from_json(&text) {
+            Err(e) => {
+                let msg = e.to_string();
+                prop_assert!(!msg.is_empty() && !msg.contains("Some(") && !msg.contains("None"), "{msg}");
+            }
+            Ok(back) => {
+                // It loaded: it must be usable (a plan or a plan error, not a panic).
+                let _ = back.plan(None, &[]);
+            }
+        }
+    }
+}
+
 #[test]
 fn a_changed_digit_fails_the_checksum() {
     let m = model(3);
