@@ -110,6 +110,8 @@ struct Setup {
     dir: TempDir,
     ipc: IpcSettings,
     config: PathBuf,
+    /// Last: the test's daemon processes and clients are gone when it is dropped.
+    _leftovers: DomainLeftovers,
 }
 
 impl Setup {
@@ -134,6 +136,7 @@ impl Setup {
             sim: Some(sim),
             state,
             dir,
+            _leftovers: DomainLeftovers(ipc.clone()),
             ipc,
             config,
         }

@@ -264,6 +264,27 @@ fn the_full_sim_teaches_learns_and_drives_all_three_runs_to_the_goal() {
         "escape codes in redirected stderr:\n{}",
         a.stderr
     );
+    // How to watch the sim's daemon, on stderr.
+    assert!(
+        a.stderr.contains("apprentice diag --prefix ap_sim_") && a.stderr.contains("--ipc-root "),
+        "no diag address on stderr:\n{}",
+        a.stderr
+    );
+    // The sim's own iceoryx2 domain leaves nothing in shared memory once it has ended.
+    let prefix = a
+        .stderr
+        .split("--prefix ")
+        .nth(1)
+        .and_then(|rest| rest.split_whitespace().next())
+        .expect("the prefix of the sim's domain");
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        let left: Vec<String> = entries
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|name| name.starts_with(prefix))
+            .collect();
+        assert!(left.is_empty(), "left in /dev/shm: {left:?}");
+    }
     // Progress on stderr, a line per phase.
     for phase in ["[1/4]", "[2/4]", "[3/4]", "[4/4]"] {
         assert!(

@@ -73,6 +73,21 @@ impl IpcSettings {
         }
     }
 
+    /// Removes what iceoryx2 0.10 leaves of a domain after its last node has gone: the 16-byte
+    /// node counter it keeps in `/dev/shm` per domain and never removes itself. A robot's one
+    /// domain keeps one; every isolated domain (each `apprentice sim`, each test) would leave
+    /// its own. Call it only for an [`IpcSettings::isolated`] domain of this process, once every
+    /// node of it is dropped. `Ok(false)`: there was nothing to remove.
+    pub fn remove_isolated_leftovers(&self) -> Result<bool, DiagError> {
+        let config = self.to_iceoryx2()?;
+        // SAFETY: iceoryx2 asks that no other process uses the domain. An isolated domain's
+        // prefix holds this process's id, a counter and the clock, so no other process has
+        // it, and the caller has dropped this process's nodes of it.
+        unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) }.map_err(
+            |e| DiagError::Settings(format!("cannot remove the domain's leftovers: {e:?}")),
+        )
+    }
+
     /// A short human description, for messages ("prefix iox2_ in /tmp/iceoryx2/").
     pub fn describe(&self) -> String {
         match self.to_iceoryx2() {

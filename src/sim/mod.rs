@@ -119,6 +119,14 @@ pub fn run(opts: &SimOptions, progress: &mut dyn FnMut(&str)) -> Result<Summary,
     for w in &daemon.report().warnings {
         progress(&format!("daemon warning: {w}"));
     }
+    // The daemon's diagnostics are in a domain of their own (another sim, or a robot daemon on
+    // this machine, is not disturbed): say how to watch it.
+    if let (Some(prefix), Some(root)) = (&ipc.prefix, &ipc.root) {
+        progress(&format!(
+            "sim: watch it with `apprentice diag --prefix {prefix} --ipc-root {}`",
+            root.display()
+        ));
+    }
     // The world starts with the first scenario: let the daemon open both ports first, so the
     // lockstep never waits for a host that is not there yet.
     let health = daemon.health();
@@ -139,6 +147,7 @@ pub fn run(opts: &SimOptions, progress: &mut dyn FnMut(&str)) -> Result<Summary,
             daemon.request_stop();
             sim.resume();
             let _ = daemon.join();
+            let _ = ipc.remove_isolated_leftovers();
             return Err(e);
         }
     };
@@ -176,6 +185,10 @@ pub fn run(opts: &SimOptions, progress: &mut dyn FnMut(&str)) -> Result<Summary,
         && s.error.is_none()
     {
         s.error = Some(format!("the daemon stopped with an error: {e}"));
+    }
+    // Every node of the sim's domain is gone now.
+    if let Err(e) = ipc.remove_isolated_leftovers() {
+        progress(&format!("warning: {e}"));
     }
     let report = sim.shutdown();
     match report {

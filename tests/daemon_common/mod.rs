@@ -133,6 +133,18 @@ pub struct Rig {
     pub person: Person,
     pub state: TempDir,
     pub ipc: IpcSettings,
+    /// Last: dropped after the person's node and the daemon.
+    pub _leftovers: DomainLeftovers,
+}
+
+/// Removes what iceoryx2 keeps of an isolated domain in /dev/shm once its nodes are gone
+/// (declare it after every owner of a node of the domain).
+pub struct DomainLeftovers(pub IpcSettings);
+
+impl Drop for DomainLeftovers {
+    fn drop(&mut self) {
+        let _ = self.0.remove_isolated_leftovers();
+    }
 }
 
 /// Options of a rig.
@@ -189,6 +201,7 @@ impl Rig {
             daemon: Some(daemon),
             person,
             state,
+            _leftovers: DomainLeftovers(ipc.clone()),
             ipc,
         };
         // The links are seen healthy and the robot localised before anything starts.

@@ -125,16 +125,7 @@ impl Drop for FakeDaemon {
 /// iceoryx2 keeps one small global management segment per domain in /dev/shm for good; with
 /// a fresh domain per test they would pile up. Call once nothing uses the domain any more.
 pub fn remove_domain_leftovers(settings: &IpcSettings) {
-    let Some(prefix) = settings.prefix.as_deref() else {
-        return;
-    };
-    if let Ok(dir) = std::fs::read_dir("/dev/shm") {
-        for entry in dir.flatten() {
-            if entry.file_name().to_string_lossy().starts_with(prefix) {
-                let _ = std::fs::remove_file(entry.path());
-            }
-        }
-    }
+    let _ = settings.remove_isolated_leftovers();
 }
 
 struct World {
