@@ -267,8 +267,10 @@ fn latency(c: &mut Criterion) {
 }
 
 /// A 30×30 route (an L along row 1 and up the east column, 58 cells) learned over and over
-/// until `stop`.
+/// until `stop`, with the options the daemon learns with (one thread, no polling helper: the
+/// daemon's learner thread is what competes with its control thread on the robot).
 fn learn_30x30_until(stop: Arc<AtomicBool>) -> std::thread::JoinHandle<(u32, Duration)> {
+    let opts = apprentice::daemon::setup::learn_options(&Config::default());
     std::thread::spawn(move || {
         let grid = LearnGrid::new(
             30,
@@ -287,7 +289,7 @@ fn learn_30x30_until(stop: Arc<AtomicBool>) -> std::thread::JoinHandle<(u32, Dur
         while !stop.load(Ordering::Relaxed) {
             let t = Instant::now();
             let s = stop.clone();
-            let r = learn(&grid, &route, &LearnOptions::default(), &mut |_| {
+            let r = learn(&grid, &route, &opts, &mut |_| {
                 if s.load(Ordering::Relaxed) {
                     ControlFlow::Break(())
                 } else {

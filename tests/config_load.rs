@@ -157,6 +157,54 @@ fn wrong_type() {
 }
 
 #[test]
+fn a_section_or_a_landmark_given_as_an_array_is_refused() {
+    // serde would read these field by field in order: refused, naming the key.
+    let e = assert_refused(
+        "[stargazer]\nmount = [0.1, 0.0, 0.0]\n",
+        ProblemKind::WrongType,
+        "stargazer.mount",
+        Some(2),
+    );
+    assert!(
+        e.to_string().contains("a `[stargazer.mount]` section"),
+        "{e}"
+    );
+    assert_refused(
+        "motion = [0.3]\n",
+        ProblemKind::WrongType,
+        "motion",
+        Some(1),
+    );
+    let e = assert_refused(
+        "[stargazer]\nlandmarks = [\n  { id = 1, x = 0.0, y = 0.0 },\n  [2, 1.0, 0.0],\n]\n",
+        ProblemKind::WrongType,
+        "stargazer.landmarks[1]",
+        Some(4),
+    );
+    assert!(
+        e.to_string().contains("a `[[stargazer.landmarks]]` entry"),
+        "{e}"
+    );
+    // It does not hide the other problems.
+    let e = refuse("[stargazer]\nmount = [1]\n[grid]\nnx = \"ten\"\n");
+    assert_eq!(
+        problem_keys(&e),
+        [
+            ("stargazer.mount", ProblemKind::WrongType, Some(2)),
+            ("grid.nx", ProblemKind::WrongType, Some(4)),
+        ],
+        "{e}"
+    );
+    // Tables in either spelling still load.
+    let c = Config::from_toml_str(
+        "stargazer.mount = { x = 0.1 }\nstargazer.landmarks = [{ id = 4, x = 1.0, y = 2.0 }]\n",
+    )
+    .unwrap();
+    assert_eq!(c.stargazer.mount.x, 0.1);
+    assert_eq!(c.stargazer.landmarks[0].id, 4);
+}
+
+#[test]
 fn invalid_value() {
     assert_refused(
         "[learning]\nbasis = \"fourier\"\n",

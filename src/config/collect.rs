@@ -44,6 +44,10 @@ pub(super) fn deserialize(mut doc: Spanned<DeTable<'_>>, index: &KeyIndex<'_>) -
         problems: Vec::new(),
         set_aside: HashSet::new(),
     };
+    for (path, problem) in super::shape::tables_given_as_arrays(doc.get_mut(), index) {
+        out.set_aside.insert(path);
+        out.problems.push(problem);
+    }
     // Each pass sets one key aside, so there are never more passes than keys (plus the
     // placeholders of missing keys); the bound only guards against a key that cannot be.
     let max_passes = 2 * index.len() + 8;

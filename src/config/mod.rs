@@ -11,6 +11,7 @@ mod collect;
 mod error;
 mod plain;
 mod schema;
+mod shape;
 mod validate;
 
 use std::path::Path;
