@@ -84,3 +84,46 @@ fn a_failed_learning_run_keeps_the_previous_model_and_says_why() {
     assert!(rig.truth().sounds > sounds, "the error sound");
     assert!(rig.person.progress.contains(&LearnStage::Failed));
 }
+
+#[test]
+fn a_model_that_cannot_be_saved_fails_the_learn_and_its_report_names_no_model() {
+    let mut rig = Rig::start("nosave");
+    // model.json cannot be replaced: a directory stands in its place.
+    let model = rig.state.path().join("model.json");
+    std::fs::create_dir(&model).unwrap();
+    let (x1, y1) = centre(4, 1);
+    let (x2, y2) = centre(4, 4);
+    rig.run(&format!(
+        "press B0\nwait-until mode teaching timeout 5s\nwait 500ms\n\
+         drive-to {x1} {y1} speed 0.25 tolerance 0.05\n\
+         drive-to {x2} {y2} speed 0.25 tolerance 0.05\n\
+         wait 500ms\npress B0\nwait-until mode learning timeout 5s\n\
+         wait-until mode idle timeout 120s"
+    ));
+    assert!(
+        rig.person.progress.contains(&LearnStage::Failed),
+        "{:?}\n{}",
+        rig.person.progress,
+        rig.events_text()
+    );
+    assert!(
+        rig.person
+            .saw_event(EventKind::Learn, "previous model stays"),
+        "{}",
+        rig.events_text()
+    );
+    assert!(!rig.status().model.loaded);
+    // The learn report is there, says the route was learned, and names no model file.
+    let models = rig.state.path().join("models");
+    let reports: Vec<_> = std::fs::read_dir(&models)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.to_string_lossy().ends_with(".learn.json"))
+        .collect();
+    assert_eq!(reports.len(), 1, "{reports:?}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&reports[0]).unwrap()).unwrap();
+    assert_eq!(report["reproduced"], true, "{report}");
+    assert!(report["model"].is_null(), "{report}");
+}

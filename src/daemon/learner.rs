@@ -232,15 +232,30 @@ fn learn_demo(
     let name = stamp();
     let models = setup.state.models();
     progress(links, LearnStage::Saving, 0, 0, t0, String::new());
-    // The learn report, whatever the outcome: what `apprentice learn` prints, with the model
-    // it went to.
+    // The models first: the learn report (below) names the file the model went to, so it is
+    // written only once that file is whole (none when saving failed).
     let kept = models.join(format!("{name}.not-reproduced.json"));
-    let saved_to = if learned.summary.reproduced {
-        setup.state.model()
+    let saved: Result<PathBuf, String> = if learned.summary.reproduced {
+        // The history copy first, then the one loaded at start: a crash between the two
+        // leaves the previous model.json whole.
+        [models.join(format!("{name}.json")), setup.state.model()]
+            .into_iter()
+            .try_for_each(|path| learned.model.save(&path).map_err(|e| e.to_string()))
+            .map(|()| setup.state.model())
     } else {
-        kept.clone()
+        learned
+            .model
+            .save(&kept)
+            .map(|()| kept.clone())
+            .map_err(|e| e.to_string())
     };
-    let report = learn_report(&learned.summary, samples.len(), &cleaned, Some(&saved_to));
+    // The learn report, whatever the outcome: what `apprentice learn` prints.
+    let report = learn_report(
+        &learned.summary,
+        samples.len(),
+        &cleaned,
+        saved.as_ref().ok().map(PathBuf::as_path),
+    );
     if let Ok(json) = serde_json::to_string_pretty(&report) {
         let report = models.join(format!("{name}.learn.json"));
         if let Err(e) = write_atomic(&report, json.as_bytes()) {
@@ -252,21 +267,19 @@ fn learn_demo(
         }
     }
     if !learned.summary.reproduced {
-        let _ = learned.model.save(&kept);
+        let kept_note = match &saved {
+            Ok(path) => format!("model kept as {}", path.display()),
+            Err(e) => format!("the model could not be kept: {e}"),
+        };
         return fail(
             LearnFailure::NotReproduced,
             format!(
-                "the learned policy does not reproduce the {cells}-cell demonstration (model kept as {})",
-                kept.display()
+                "the learned policy does not reproduce the {cells}-cell demonstration ({kept_note})"
             ),
         );
     }
-    // The history copy first, then the one loaded at start: a crash between the two leaves the
-    // previous model.json whole.
-    for path in [models.join(format!("{name}.json")), setup.state.model()] {
-        if let Err(e) = learned.model.save(&path) {
-            return fail(LearnFailure::Io, e.to_string());
-        }
+    if let Err(e) = saved {
+        return fail(LearnFailure::Io, e);
     }
     let planner = match learned.model.planner() {
         Ok(p) => p,
