@@ -258,6 +258,15 @@ pub struct Learned {
     pub summary: Summary,
 }
 
+/// The orders `auto` tries: 2 up to `max`, and never above the grid's larger side, since above
+/// it every order is that side's basis again (an axis of n cells has n degrees) and trying one
+/// would solve the same problem once more.
+fn auto_orders(grid: &Grid, max: Option<u32>) -> Vec<Option<u32>> {
+    let side = grid.nx().max(grid.ny());
+    let top = max.unwrap_or(side).min(side).clamp(2, MAX_ORDER);
+    (2..=top).map(Some).collect()
+}
+
 /// Learns a reward for `route` on `grid`.
 pub fn learn(
     grid: &Grid,
@@ -280,10 +289,7 @@ pub fn learn(
     let orders: Vec<Option<u32>> = match (opts.basis, opts.order) {
         (BasisKind::Indicator, _) => vec![None],
         (BasisKind::Legendre, OrderChoice::Fixed(n)) => vec![Some(n)],
-        (BasisKind::Legendre, OrderChoice::Auto { max }) => {
-            let top = max.unwrap_or(grid.nx().max(grid.ny())).clamp(2, MAX_ORDER);
-            (2..=top).map(Some).collect()
-        }
+        (BasisKind::Legendre, OrderChoice::Auto { max }) => auto_orders(grid, max),
     };
     let space_for = |order: Option<u32>| {
         let basis = match order {
@@ -674,4 +680,28 @@ fn validate(grid: &Grid, route: &Route, opts: &LearnOptions) -> Result<(), Learn
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tops(nx: u32, ny: u32, max: Option<u32>) -> Vec<u32> {
+        auto_orders(&Grid::unit(nx, ny).unwrap(), max)
+            .into_iter()
+            .flatten()
+            .collect()
+    }
+
+    #[test]
+    fn auto_tries_orders_from_two_up_to_the_larger_side() {
+        assert_eq!(tops(10, 10, None), (2..=10).collect::<Vec<_>>());
+        assert_eq!(tops(10, 10, Some(5)), [2, 3, 4, 5]);
+        // Above the larger side an order is that side's basis again: not tried twice.
+        assert_eq!(tops(3, 3, Some(8)), [2, 3]);
+        assert_eq!(tops(3, 6, Some(20)), [2, 3, 4, 5, 6]);
+        assert_eq!(tops(2, 2, None), [2]);
+        // The lowest `auto` ever tries is 2, whatever the limit.
+        assert_eq!(tops(8, 8, Some(1)), [2]);
+    }
 }
