@@ -81,8 +81,11 @@ impl IpcSettings {
     pub fn remove_isolated_leftovers(&self) -> Result<bool, DiagError> {
         let config = self.to_iceoryx2()?;
         // SAFETY: iceoryx2 asks that no other process uses the domain. An isolated domain's
-        // prefix holds this process's id, a counter and the clock, so no other process has
-        // it, and the caller has dropped this process's nodes of it.
+        // prefix holds this process's id, a counter and the clock, so only a client pointed at
+        // it on purpose (`apprentice diag --prefix …` watching a sim) can share it. The segment
+        // holds only the counter iceoryx2 draws node ids from (with the process id and the
+        // time), opened while a node is created and not held: such a client keeps its node,
+        // and a node created after the removal starts a new counter.
         unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) }.map_err(
             |e| DiagError::Settings(format!("cannot remove the domain's leftovers: {e:?}")),
         )
