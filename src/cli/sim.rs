@@ -6,7 +6,8 @@
 //!
 //! Exit status: 0 when every phase completed and every run reached the goal; 1 when a phase
 //! failed (the message says which; what was produced is still written); 2 when `--out` cannot
-//! be used.
+//! be used; 128 + the signal (130, 143) when SIGINT or SIGTERM ended it — the daemon and the
+//! world are stopped and what was produced is written, as after a failed phase.
 
 use apprentice::config::{LogTarget, LoggingConfig};
 use apprentice::sim::{self, SimOptions};
@@ -15,7 +16,7 @@ use std::process::ExitCode;
 
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "Exit status: 0 all phases completed and every run reached the goal, 1 a phase failed, 2 --out unusable."
+    after_help = "Exit status: 0 all phases completed and every run reached the goal, 1 a phase failed, 2 --out unusable, 130/143 stopped by SIGINT/SIGTERM (what was produced is written)."
 )]
 pub struct Args {
     /// Where to write the demonstration, model, plots, captures and summary.
@@ -49,6 +50,11 @@ pub fn run(args: Args) -> ExitCode {
         errln!("apprentice sim: {e}");
         return ExitCode::from(super::exit::BAD_INPUT);
     }
+    // Ctrl-C (or SIGTERM) ends the phase running and then everything in order: the daemon,
+    // the simulated devices, the temporary state, the shared memory of the sim's domain.
+    if let Err(e) = apprentice::daemon::stop::install_signal_handlers() {
+        errln!("apprentice sim: warning: cannot install the SIGINT/SIGTERM handlers: {e}");
+    }
     let opts = SimOptions {
         out: args.out,
         seed: args.seed,
@@ -65,6 +71,15 @@ pub fn run(args: Args) -> ExitCode {
                 }
             };
             outln!("{json}");
+            if let Some(sig) = apprentice::daemon::stop::received_signal() {
+                errln!(
+                    "apprentice sim: stopped by {} after {:.1} s simulated; what it produced is in {}",
+                    apprentice::daemon::stop::signal_name(sig),
+                    summary.sim_s,
+                    opts.out.display()
+                );
+                return ExitCode::from(interrupted_status(sig));
+            }
             let all_reached =
                 !summary.runs.is_empty() && summary.runs.iter().all(|r| r.reached_goal);
             errln!(
@@ -87,7 +102,15 @@ pub fn run(args: Args) -> ExitCode {
         }
         Err(e) => {
             errln!("apprentice sim: {e}");
-            ExitCode::FAILURE
+            match apprentice::daemon::stop::received_signal() {
+                Some(sig) => ExitCode::from(interrupted_status(sig)),
+                None => ExitCode::FAILURE,
+            }
         }
     }
+}
+
+/// The shell's status for a process ended by a signal: 128 + its number.
+fn interrupted_status(sig: i32) -> u8 {
+    u8::try_from(128 + sig).unwrap_or(u8::MAX)
 }

@@ -42,6 +42,15 @@ pub fn received_signal() -> Option<i32> {
         .then(|| SIGNAL.load(Ordering::Relaxed))
 }
 
+/// `SIGINT`, `SIGTERM`, or `signal N` for any other number.
+pub fn signal_name(sig: i32) -> String {
+    match sig {
+        libc::SIGINT => "SIGINT".into(),
+        libc::SIGTERM => "SIGTERM".into(),
+        n => format!("signal {n}"),
+    }
+}
+
 /// A stop request shared by the daemon's threads: set by [`StopSignal::request`] (the
 /// simulation, a test) or, when it watches them, by SIGTERM/SIGINT.
 #[derive(Debug, Clone)]

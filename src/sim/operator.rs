@@ -284,8 +284,22 @@ fn parse_request(command: &str) -> Result<Request, String> {
     Ok(req)
 }
 
+/// SIGINT or SIGTERM, once `apprentice sim` has installed the handlers: the running scenario
+/// fails here, and the sim stops the daemon and the world and writes what it has, as after a
+/// failed phase. (Without the handlers, as in the tests, nothing sets it.)
+fn interrupted() -> Result<(), String> {
+    match crate::daemon::stop::received_signal() {
+        None => Ok(()),
+        Some(sig) => Err(format!(
+            "interrupted by {}",
+            crate::daemon::stop::signal_name(sig)
+        )),
+    }
+}
+
 impl Operator for DaemonOperator {
     fn teleop(&mut self, v: f64, omega: f64) -> Result<(), String> {
+        interrupted()?;
         #[allow(clippy::cast_possible_truncation)] // the wire carries f32
         self.teleop
             .send(v as f32, omega as f32)
@@ -294,6 +308,7 @@ impl Operator for DaemonOperator {
     }
 
     fn control(&mut self, command: &str) -> Result<(), String> {
+        interrupted()?;
         let request = parse_request(command)?;
         let tx = self
             .ctl_tx
@@ -306,6 +321,7 @@ impl Operator for DaemonOperator {
     }
 
     fn condition(&mut self, condition: &str) -> Result<bool, String> {
+        interrupted()?;
         self.catch_up()?;
         let mut words = condition.split_whitespace();
         match (words.next(), words.next()) {
