@@ -110,6 +110,7 @@ struct PtyDaemon {
     kobuki: Pty,
     _stargazer: Pty,
     daemon: Option<Daemon>,
+    ipc: IpcSettings,
     dir: PathBuf,
     frame: Feedback,
     decoder: CommandDecoder,
@@ -121,11 +122,12 @@ impl PtyDaemon {
         let dir = temp_dir(tag);
         let kobuki = Pty::open(&dir, "kobuki");
         let stargazer = Pty::open(&dir, "stargazer");
+        let ipc = IpcSettings::isolated(tag);
         let c = config(
             &kobuki.path,
             &stargazer.path,
             &dir.join("state"),
-            IpcSettings::isolated(tag),
+            ipc.clone(),
         );
         let mut opts = DaemonOptions::new(c, Arc::new(MonotonicClock::new()));
         // SCHED_FIFO and mlockall as on the robot, with APPRENTICE_BENCH_FIFO=1.
@@ -137,6 +139,7 @@ impl PtyDaemon {
             kobuki,
             _stargazer: stargazer,
             daemon: Some(daemon),
+            ipc,
             dir,
             frame: Feedback {
                 basic: Some(BasicSensor::default()),
@@ -178,6 +181,8 @@ impl Drop for PtyDaemon {
             d.request_stop();
             let _ = d.join();
         }
+        // The daemon's nodes are gone: the domain's node counter goes too.
+        let _ = self.ipc.remove_isolated_leftovers();
         let _ = std::fs::remove_dir_all(&self.dir);
     }
 }
@@ -413,10 +418,29 @@ fn driving_cpu_and_memory(_c: &mut Criterion) {
         .collect();
     let file = dir.join("apprentice.toml");
     std::fs::write(&file, toml::to_string(&c).unwrap()).unwrap();
-    /// Kills the daemon when the bench ends, whatever happens.
+    /// Removes the domain's node counter once the daemon and the bench's node are gone
+    /// (declared before both, so dropped after them).
+    struct Leftovers(IpcSettings);
+    impl Drop for Leftovers {
+        fn drop(&mut self) {
+            let _ = self.0.remove_isolated_leftovers();
+        }
+    }
+    let _leftovers = Leftovers(ipc.clone());
+    /// Stops the daemon when the bench ends, whatever happens: SIGTERM, as systemd stops it
+    /// (it then removes its iceoryx2 services), and SIGKILL if it has not gone in 5 s.
     struct Reap(std::process::Child);
     impl Drop for Reap {
         fn drop(&mut self) {
+            // SAFETY: signalling our own child, not yet reaped.
+            unsafe { libc::kill(self.0.id() as libc::pid_t, libc::SIGTERM) };
+            let t = Instant::now();
+            while t.elapsed() < Duration::from_secs(5) {
+                if let Ok(Some(_)) = self.0.try_wait() {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
             let _ = self.0.kill();
             let _ = self.0.wait();
         }
