@@ -127,6 +127,26 @@ fn holds(r: &Range<usize>, span: &Range<usize>) -> bool {
     !r.is_empty() && r.start <= span.start && span.end <= r.end
 }
 
+/// Keeps `path` as the best so far if its range `r` holds `span` and is shorter (the deeper
+/// path on a tie) than the best's.
+fn consider(
+    r: &Range<usize>,
+    span: &Range<usize>,
+    path: &[Step],
+    best: &mut Option<(usize, usize, Vec<Step>)>,
+) {
+    if !holds(r, span) {
+        return;
+    }
+    let candidate = (r.len(), usize::MAX - path.len());
+    if best
+        .as_ref()
+        .is_none_or(|(len, depth, _)| candidate < (*len, *depth))
+    {
+        *best = Some((candidate.0, candidate.1, path.to_vec()));
+    }
+}
+
 /// The innermost table entry holding `span`: (its span's length, −depth as a tiebreak, path).
 fn find_entry(
     table: &DeTable<'_>,
@@ -137,15 +157,7 @@ fn find_entry(
     for (k, v) in table.iter() {
         path.push(Step::Key(k.get_ref().to_string()));
         for r in [k.span(), v.span()] {
-            if holds(&r, span) {
-                let candidate = (r.len(), usize::MAX - path.len());
-                if best
-                    .as_ref()
-                    .is_none_or(|(len, depth, _)| candidate < (*len, *depth))
-                {
-                    *best = Some((candidate.0, candidate.1, path.clone()));
-                }
-            }
+            consider(&r, span, path, best);
         }
         find_in_value(v.get_ref(), span, path, best);
         path.pop();
@@ -255,16 +267,7 @@ fn find_table_in(
 ) {
     match v.get_ref() {
         DeValue::Table(t) => {
-            let r = v.span();
-            if holds(&r, span) {
-                let candidate = (r.len(), usize::MAX - path.len());
-                if best
-                    .as_ref()
-                    .is_none_or(|(len, depth, _)| candidate < (*len, *depth))
-                {
-                    *best = Some((candidate.0, candidate.1, path.clone()));
-                }
-            }
+            consider(&v.span(), span, path, best);
             find_table(t, span, path, best);
         }
         DeValue::Array(a) => {

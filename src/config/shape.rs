@@ -7,7 +7,7 @@
 use toml::de::{DeTable, DeValue};
 use toml::{Table, Value};
 
-use super::error::{KeyIndex, Problem, ProblemKind};
+use super::error::{KeyIndex, Problem, ProblemKind, join};
 use super::schema::{Config, LandmarkConfig};
 
 /// Removes every array given where a table belongs (an array element given as an array takes
@@ -50,11 +50,7 @@ fn walk(
         let Some(expected) = shape.get(&key) else {
             continue;
         };
-        let path = if prefix.is_empty() {
-            key.clone()
-        } else {
-            format!("{prefix}.{key}")
-        };
+        let path = join(prefix, &key);
         let Some(value) = doc.get_mut(key.as_str()) else {
             continue;
         };
